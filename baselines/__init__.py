@@ -1,0 +1,1 @@
+"""Tools: baseline policies, evaluation, figures and the swarm-land command line."""

@@ -1,0 +1,1 @@
+"""Tools: training Stable-Baselines3 residual agents."""

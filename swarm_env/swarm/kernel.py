@@ -34,6 +34,27 @@ F_T_LAND, F_FILTER_A, F_Z0 = 0, 1, 2
 C_SAFE, C_COS_TILT, C_ARENA, C_CEILING, C_WATER = 0, 1, 2, 3, 4
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def formation_reference(sw, i, parents, offsets, lx, ly, zf):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Position reference of drone ``i`` of one world (paper section 3).
+
+    The leader tracks its slot on the deck, ``(lx, ly)`` in world axes, at the filtered
+    altitude ``zf``; a follower tracks its parent's measured position plus its offset.
+
+    Args:
+        sw: the world's states (n_drones, 12).
+        i: drone index.
+        parents: (n_drones,) parent indices, -1 for the leader.
+        offsets: (n_drones, 3) offsets to the parent, m.
+        lx, ly: the leader's slot in world axes, m.
+        zf: the leader's filtered altitude reference, m.
+    """
+    p = parents[i]
+    if p < 0:
+        return lx, ly, zf
+    return sw[p, 9] + offsets[i, 0], sw[p, 10] + offsets[i, 1], sw[p, 11] + offsets[i, 2]
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"})
 def step_worlds(
     state: np.ndarray,  # (W, N, 12) in/out
@@ -96,13 +117,7 @@ def step_worlds(
             if status[w, i] != FLYING:
                 continue
             s = load_state(sw, i)
-            p = parents[i]
-            if p < 0:
-                rx, ry, rz = lx, ly, zf
-            else:
-                rx = sw[p, 9] + offsets[i, 0]
-                ry = sw[p, 10] + offsets[i, 1]
-                rz = sw[p, 11] + offsets[i, 2]
+            rx, ry, rz = formation_reference(sw, i, parents, offsets, lx, ly, zf)
             rx += setpoint[w, i, 0]
             ry += setpoint[w, i, 1]
             rz += setpoint[w, i, 2]

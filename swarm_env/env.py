@@ -1,0 +1,312 @@
+"""The PettingZoo parallel environment: ten drones soft-landing on a moving, oscillating deck."""
+
+from __future__ import annotations
+
+import functools
+import os
+import warnings
+from typing import Any
+
+import gymnasium
+import numpy as np
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import parallel_to_aec
+
+from swarm_env import _validate as v
+from swarm_env.rl.actions import ActionConfig
+from swarm_env.rl.observations import OBS_DIM, OBS_FEATURES, OBS_LIMIT
+from swarm_env.rl.rewards import REWARD_TERMS, RewardConfig
+from swarm_env.rl.task import LandingTask
+from swarm_env.swarm.scenario import ScenarioConfig
+from swarm_env.swarm.simulator import FAILED, FLYING, LANDED
+
+__all__ = ["SwarmLandingEnv", "env", "parallel_env", "raw_env"]
+
+_STATUS_NAMES = {FLYING: "flying", LANDED: "landed", FAILED: "failed"}
+
+
+def _observation_table() -> str:
+    rows = [f"    | {i:>2} | {name:<16} | {scale:>6g} | {meaning} |" for i, (name, scale, meaning) in enumerate(OBS_FEATURES)]
+    return "\n".join(rows)
+
+
+class SwarmLandingEnv(ParallelEnv):
+    """Ten quadcopters in a leader-follower tree soft-land on a moving, oscillating deck.
+
+    ## Description
+    The system of "Navigation system for landing a swarm of autonomous drones on a movable
+    surface": each drone is the nonlinear quadcopter of eqs. (1)-(4) (Table I) under its own
+    discrete LQR-I controller; the leader tracks its slot on the deck and descends after
+    15 s through the filter Gzr, each follower tracks its parent's measured position plus
+    its Table II offset. The deck moves at (0.5, 0.5, 0) m/s and heaves (``paper``), or
+    heaves, rolls and pitches in a rougher sea (``rough_sea``). Agents act on top of (or
+    instead of) the LQR-I, at the 100 Hz control rate.
+
+    ## Agents
+    ``drone_0`` is the leader L, ``drone_i`` the follower f_i (i = 1 ... 9). Tree:
+    L -> f1, f2; f1 -> f3, f4, f5; f2 -> f6, f7; f4 -> f8; f6 -> f9.
+
+    ## Action Space
+    ``Box(-1, 1, (4,), float32)`` for every drone; finite out-of-range values are clipped,
+    non-finite ones rejected. ``action_mode`` chooses the meaning (scales in
+    :class:`~swarm_env.rl.actions.ActionConfig`):
+
+    * ``"residual"`` (default): added to the LQR-I command (T, Mx, My, Mz), full scale
+      (1.962 N, 0.02 N m, 0.02 N m, 0.01 N m);
+    * ``"setpoint"``: offsets (dx, dy, dz, dpsi) on the reference the LQR-I tracks, full scale
+      (5 m, 5 m, 2 m, 0.5 rad);
+    * ``"direct"``: T = (a0 + 1) / 2 * T_max (T_max the thrust limit, or 2 m g), torques
+      a[1:] * (0.05, 0.05, 0.02) N m, no LQR-I.
+
+    In both residual modes a zero action reproduces the LQR-I baseline exactly.
+    ``baseline="paper"`` (eq. 13, absolute-state feedback) or ``"tracking"`` picks the law.
+
+    ## Observation Space
+    ``Box(-10, 10, (37,), float32)`` for every drone: each quantity divided by its scale,
+    clipped to [-10, 10], non-finite values replaced by 0.
+
+    | index | name | scale | quantity |
+    |---|---|---|---|
+{table}
+
+    ``state()`` is the global state: all drones' twelve states (eq. 5 order, scaled as
+    indices 0-8 above and positions / 50 m), each drone's status (0 flying, 1 landed,
+    2 failed), the deck pose and the time / max_time; ``state_space`` is its Box.
+
+    ## Rewards
+    Per drone and per step while it flies, the sum of the weighted terms of
+    :class:`~swarm_env.rl.rewards.RewardConfig`, each also in
+    ``infos[agent]["reward_terms"]``: ``approach`` (horizontal distance to the slot),
+    ``impact_energy`` and ``landing_error`` (at touchdown), ``success`` (safe touchdown:
+    normal speed <= 1 m/s, tilt <= 20 deg), ``failure`` and ``control_effort``.
+
+    ## Starting State
+    Table II: all drones at z = 10 m, 7 m apart in x, at rest and level; the deck at the
+    origin. ``reset(seed=...)`` draws the scenario's randomisation from the seed: initial
+    position, velocity and attitude perturbations, deck phases and the sea state's
+    amplitude factor (``rough_sea``); ``paper`` has none and is exact.
+
+    ## Episode End
+    A drone terminates when it touches down on the deck or fails; it then leaves
+    ``agents``, and its ``infos`` of that step carry its landing metrics under the names of
+    ``metrics.json`` (``landed``, ``touchdown_time_s``, ``landing_error_m``,
+    ``normal_speed_mps``, ``tangential_speed_mps``, ``impact_energy_j``,
+    ``touchdown_deck_xy``, ``tilt_deg``, ``failure``). Failure reasons: ``water``,
+    ``collision``, ``tilt_limit``, ``out_of_arena``, ``non_finite_state``. All remaining
+    drones are truncated after exactly ``max_cycles`` steps, with
+    ``infos[agent]["TimeLimit.truncated"] = True``.
+
+    ## Arguments
+    ``parallel_env(scenario="paper", action_mode="residual", baseline="paper",
+    render_mode=None, max_cycles=None, rewards=None, actions=None)``: ``scenario`` a preset
+    name or :class:`~swarm_env.swarm.scenario.ScenarioConfig`; ``max_cycles`` defaults to
+    the scenario's ``max_time / control_period`` (9000 for ``paper``); ``rewards`` a
+    :class:`~swarm_env.rl.rewards.RewardConfig`; ``actions`` an
+    :class:`~swarm_env.rl.actions.ActionConfig`. Unknown keywords raise ``TypeError``.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"name": "ship_landing_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
+
+    def __init__(
+        self,
+        scenario: ScenarioConfig | str = "paper",
+        action_mode: str = "residual",
+        baseline: str = "paper",
+        render_mode: str | None = None,
+        max_cycles: int | None = None,
+        rewards: RewardConfig | None = None,
+        actions: ActionConfig | None = None,
+    ) -> None:
+        if render_mode is not None:
+            v.one_of("render_mode", render_mode, self.metadata["render_modes"])
+        self.render_mode = render_mode
+        self._task = LandingTask(scenario, 1, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions)
+        self.scenario = self._task.scenario
+        self.max_cycles = self.scenario.max_steps if max_cycles is None else v.positive_int("max_cycles", max_cycles)
+        self.possible_agents = list(self._task.sim.agents)
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._obs_space = gymnasium.spaces.Box(-OBS_LIMIT, OBS_LIMIT, (OBS_DIM,), np.float32)
+        self._act_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
+        n = len(self.possible_agents)
+        self._state_dim = n * 12 + n + 14 + 1
+        self.state_space = gymnasium.spaces.Box(-OBS_LIMIT, OBS_LIMIT, (self._state_dim,), np.float32)
+        self._state_scale = np.concatenate([1.0 / np.array([f[1] for f in OBS_FEATURES[:9]]), np.full(3, 1.0 / 50.0)])
+        self._actions = np.zeros((1, n, 4), dtype=np.float32)
+        self._cycles = 0
+        self._started = False
+        self._renderer: Any = None
+
+    # ------------------------------------------------------------------ spaces
+    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as PettingZoo asks
+    def observation_space(self, agent: str) -> gymnasium.spaces.Box:
+        """The observation space (the same object for every drone)."""
+        return self._obs_space
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019
+    def action_space(self, agent: str) -> gymnasium.spaces.Box:
+        """The action space (the same object for every drone)."""
+        return self._act_space
+
+    # -------------------------------------------------------------------- core
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
+        """Start an episode; ``seed`` fixes the episode's randomisation. ``options`` is accepted
+        for API compatibility and has no keys yet."""
+        if seed is not None:
+            self._seed = int(seed)
+        elif not hasattr(self, "_seed"):
+            self._seed = int(np.random.SeedSequence().generate_state(1)[0])
+        else:
+            self._seed += 1
+        obs = self._task.reset(seeds=np.array([self._seed]))
+        self.agents = self.possible_agents[:]
+        self._cycles = 0
+        self._started = True
+        observations = {a: obs[0, i] for i, a in enumerate(self.agents)}
+        infos: dict[str, dict] = {a: {"status": "flying"} for a in self.agents}
+        return observations, infos
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        """Advance every live drone by one control step (0.01 s)."""
+        if not self._started:
+            raise RuntimeError("step() called before reset(): call reset() first")
+        if not self.agents:
+            raise RuntimeError("step() called after the episode ended (no live agents): call reset()")
+        self._actions[0] = self._parse_actions(actions)
+        task = self._task
+        obs, reward, terms, _ = task.step(self._actions)
+        self._cycles += 1
+        status = task.sim.status[0]
+        truncate = self._cycles >= self.max_cycles
+        live = self.agents
+        observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
+        reward_l = reward[0].tolist()
+        terms_l = terms[0].tolist()
+        for a in live:
+            i = self._index[a]
+            st = int(status[i])
+            observations[a] = obs[0, i]
+            rewards[a] = reward_l[i]
+            ended = st != FLYING
+            terminations[a] = ended
+            truncations[a] = truncate and not ended
+            info = {"status": _STATUS_NAMES[st], "reward_terms": dict(zip(REWARD_TERMS, terms_l[i], strict=True))}
+            if ended or truncate:
+                info.update(self._metrics(i))
+            if truncations[a]:
+                info["TimeLimit.truncated"] = True
+            infos[a] = info
+        self.agents = [a for a in live if not (terminations[a] or truncations[a])]
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _parse_actions(self, actions: Any) -> np.ndarray:
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions: expected a dict of agent id -> action, got {type(actions).__name__}")
+        unknown = [a for a in actions if a not in self._index]
+        if unknown:
+            raise ValueError(f"actions: unknown agent id(s) {unknown}; expected ids among {self.possible_agents}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"actions: missing action for live agent(s) {missing}")
+        live = self.agents
+        out = np.zeros((len(self.possible_agents), 4), dtype=np.float32)
+        try:
+            stacked = np.array([actions[a] for a in live], dtype=np.float32)
+        except (TypeError, ValueError):
+            stacked = None
+        if stacked is None or stacked.shape != (len(live), 4) or not np.all(np.isfinite(stacked)):
+            for a in live:  # find the culprit, for a message naming it
+                act = actions[a]
+                try:
+                    arr = np.asarray(act, dtype=np.float32)
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"action for {a}: expected 4 numbers, got {act!r}") from exc
+                if arr.shape != (4,):
+                    raise ValueError(f"action for {a}: expected shape (4,), got {arr.shape}")
+                if not np.all(np.isfinite(arr)):
+                    raise ValueError(f"action for {a}: expected finite values, got {arr.tolist()}")
+        # actions for drones that already ended are ignored
+        out[[self._index[a] for a in live]] = stacked
+        return out
+
+    def _metrics(self, i: int) -> dict[str, Any]:
+        sim = self._task.sim
+        o = sim.outcomes(0)[i]
+        failure = o.failure
+        if failure is None and sim.status[0, i] == FLYING:
+            failure = "timeout"
+        return {
+            "landed": o.landed,
+            "touchdown_time_s": o.touchdown_time_s,
+            "landing_error_m": o.landing_error_m,
+            "normal_speed_mps": o.normal_speed_mps,
+            "tangential_speed_mps": o.tangential_speed_mps,
+            "impact_energy_j": o.impact_energy_j,
+            "touchdown_deck_xy": o.touchdown_deck_xy,
+            "tilt_deg": o.tilt_deg,
+            "failure": failure,
+        }
+
+    def state(self) -> np.ndarray:
+        """The global state (see the class docstring), float32."""
+        sim = self._task.sim
+        parts = [
+            (sim.state[0] * self._state_scale).reshape(-1),
+            sim.status[0].astype(np.float64),
+            sim.deck[0] / np.array([50, 50, 10, 2, 2, 2, 0.1, 0.1, 0.1, 0.1, 1, 1, 1, 1]),
+            [sim.time[0] / self.scenario.max_time],
+        ]
+        out = np.concatenate(parts).astype(np.float32)
+        np.nan_to_num(out, copy=False, nan=0.0)
+        return np.clip(out, -OBS_LIMIT, OBS_LIMIT)
+
+    # ---------------------------------------------------------------- render
+    def render(self) -> np.ndarray | None:
+        """``"rgb_array"``: a uint8 (H, W, 3) top and side view; ``"human"``: show it in a window."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self.render_mode == "human" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            if not getattr(self, "_warned_display", False):
+                warnings.warn(
+                    "render_mode='human' needs a display, and none was found (DISPLAY and WAYLAND_DISPLAY "
+                    "are unset): nothing is shown; use render_mode='rgb_array' for frames",
+                    stacklevel=2,
+                )
+                self._warned_display = True
+            return None
+        from swarm_env.render import SwarmRenderer
+
+        if self._renderer is None:
+            self._renderer = SwarmRenderer(self.scenario, human=self.render_mode == "human")
+        sim = self._task.sim
+        frame = self._renderer.draw(sim.state[0], sim.status[0], sim.deck[0], sim.slots, float(sim.time[0]))
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+#: The parallel-native class, PettingZoo's ``raw_env`` convention.
+raw_env = SwarmLandingEnv
+
+
+def parallel_env(**kwargs: Any) -> SwarmLandingEnv:
+    """``SwarmLandingEnv(**kwargs)``: the PettingZoo parallel environment."""
+    return SwarmLandingEnv(**kwargs)
+
+
+def env(**kwargs: Any) -> Any:
+    """The AEC version, through :func:`pettingzoo.utils.parallel_to_aec` (which adds order enforcing)."""
+    return parallel_to_aec(parallel_env(**kwargs))
+
+
+SwarmLandingEnv.__doc__ = (SwarmLandingEnv.__doc__ or "").replace("{table}", _observation_table())

@@ -1,0 +1,1 @@
+"""RL interfaces: observations, rewards, action modes and the batched landing task."""

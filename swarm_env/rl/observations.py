@@ -1,0 +1,154 @@
+"""Per-drone observations: what a drone can sense or be told over its link, scaled to order one.
+
+One compiled pass fills ``(n_worlds, n_drones, OBS_DIM)`` float32 for every drone of every
+world; the PettingZoo env shows one world's rows as a dict, the vector env all rows.
+Every feature is clipped to [-10, 10] and a non-finite value becomes 0, so an observation is
+always finite.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from swarm_env.physics.deck import deck_point, surface_below
+from swarm_env.physics.quadrotor import body_to_inertial
+from swarm_env.swarm.kernel import formation_reference
+
+__all__ = ["OBS_DIM", "OBS_FEATURES", "OBS_LIMIT", "observe_into"]
+
+#: (name, scale, meaning) of each observation index; the value is ``quantity / scale``.
+OBS_FEATURES: tuple[tuple[str, float, str], ...] = (
+    ("vx", 5.0, "body velocity x, m/s"),
+    ("vy", 5.0, "body velocity y, m/s"),
+    ("vz", 5.0, "body velocity z (down), m/s"),
+    ("wx", 2.0, "body rate x, rad/s"),
+    ("wy", 2.0, "body rate y, rad/s"),
+    ("wz", 2.0, "body rate z, rad/s"),
+    ("theta", 0.5, "pitch, rad"),
+    ("phi", 0.5, "roll, rad"),
+    ("psi", 0.5, "yaw, rad"),
+    ("ref_err_x", 10.0, "formation reference minus position, x, m"),
+    ("ref_err_y", 10.0, "formation reference minus position, y, m"),
+    ("ref_err_z", 10.0, "formation reference minus position, z, m"),
+    ("parent_vx", 5.0, "parent's inertial velocity x (leader: deck at its slot), m/s"),
+    ("parent_vy", 5.0, "parent's inertial velocity y (leader: deck at its slot), m/s"),
+    ("parent_vz", 5.0, "parent's inertial velocity z (leader: deck at its slot), m/s"),
+    ("slot_dx", 10.0, "position relative to the landing slot, deck x, m"),
+    ("slot_dy", 10.0, "position relative to the landing slot, deck y, m"),
+    ("height", 10.0, "height above the deck surface below, m"),
+    ("rel_vz", 2.0, "vertical speed relative to the deck surface below, m/s"),
+    ("deck_vx", 2.0, "deck surface velocity x below the drone, m/s"),
+    ("deck_vy", 2.0, "deck surface velocity y below the drone, m/s"),
+    ("deck_vz", 2.0, "deck surface velocity z below the drone, m/s"),
+    ("deck_roll", 0.1, "deck roll, rad"),
+    ("deck_pitch", 0.1, "deck pitch, rad"),
+    ("nb1_dx", 10.0, "nearest other drone minus own position, x, m"),
+    ("nb1_dy", 10.0, "nearest other drone minus own position, y, m"),
+    ("nb1_dz", 10.0, "nearest other drone minus own position, z, m"),
+    ("nb2_dx", 10.0, "second-nearest other drone minus own position, x, m"),
+    ("nb2_dy", 10.0, "second-nearest other drone minus own position, y, m"),
+    ("nb2_dz", 10.0, "second-nearest other drone minus own position, z, m"),
+    ("is_leader", 1.0, "1 for the leader, 0 for a follower"),
+    ("level", 3.0, "depth in the formation tree (0 leader ... 3)"),
+    ("lqri_thrust", 1.0, "LQR-I thrust of the last step over m g, minus 1"),
+    ("lqri_mx", 0.05, "LQR-I roll torque of the last step, N m"),
+    ("lqri_my", 0.05, "LQR-I pitch torque of the last step, N m"),
+    ("lqri_mz", 0.05, "LQR-I yaw torque of the last step, N m"),
+    ("t_since_land_cmd", 30.0, "time since the landing command (negative before), s"),
+)
+OBS_DIM = len(OBS_FEATURES)
+OBS_LIMIT = 10.0
+_SCALES = np.array([1.0 / f[1] for f in OBS_FEATURES])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def observe_into(
+    out: np.ndarray,  # (W, N, OBS_DIM) float32
+    slot_distance: np.ndarray,  # (W, N) out: horizontal distance to the slot, m
+    state: np.ndarray,  # (W, N, 12)
+    deck: np.ndarray,  # (W, 14)
+    zfilt: np.ndarray,  # (W,)
+    time: np.ndarray,  # (W,)
+    baseline: np.ndarray,  # (W, N, 4)
+    parents: np.ndarray,
+    offsets: np.ndarray,
+    slots: np.ndarray,
+    levels: np.ndarray,
+    hover_thrust: float,
+    t_land: float,
+    inv_scale: np.ndarray,  # (OBS_DIM,)
+    worlds: np.ndarray,  # (K,) worlds to fill
+) -> None:  # pragma: no cover - compiled
+    """Fill the observations of the listed worlds (see :data:`OBS_FEATURES`) and each drone's
+    horizontal distance to its slot in deck coordinates."""
+    n_drones = state.shape[1]
+    f = np.empty(OBS_DIM)
+    for w in worlds:
+        sw = state[w]
+        pose = deck[w]
+        lx, ly, _ = deck_point(pose, slots[0, 0], slots[0, 1])
+        lead = surface_below(pose, lx, ly)
+        for i in range(n_drones):
+            s = sw[i]
+            for k in range(9):
+                f[k] = s[k]
+            rx, ry, rz = formation_reference(sw, i, parents, offsets, lx, ly, zfilt[w])
+            f[9] = rx - s[9]
+            f[10] = ry - s[10]
+            f[11] = rz - s[11]
+            p = parents[i]
+            if p < 0:
+                f[12], f[13], f[14] = lead[3], lead[4], lead[5]
+            else:
+                sp = sw[p]
+                m = body_to_inertial(sp)
+                f[12] = m[0] * sp[0] + m[1] * sp[1] + m[2] * sp[2]
+                f[13] = m[3] * sp[0] + m[4] * sp[1] + m[5] * sp[2]
+                f[14] = m[6] * sp[0] + m[7] * sp[1] + m[8] * sp[2]
+            sf = surface_below(pose, s[9], s[10])
+            f[15] = sf[1] - slots[i, 0]
+            f[16] = sf[2] - slots[i, 1]
+            slot_distance[w, i] = math.hypot(f[15], f[16])
+            f[17] = s[11] - sf[0]
+            m = body_to_inertial(s)
+            f[18] = m[6] * s[0] + m[7] * s[1] + m[8] * s[2] - sf[5]
+            f[19], f[20], f[21] = sf[3], sf[4], sf[5]
+            f[22], f[23] = pose[6], pose[7]
+            # two nearest other drones
+            d1 = d2 = math.inf
+            j1 = j2 = -1
+            for j in range(n_drones):
+                if j == i:
+                    continue
+                ddx, ddy, ddz = sw[j, 9] - s[9], sw[j, 10] - s[10], sw[j, 11] - s[11]
+                d = ddx * ddx + ddy * ddy + ddz * ddz
+                if d < d1:
+                    d2, j2 = d1, j1
+                    d1, j1 = d, j
+                elif d < d2:
+                    d2, j2 = d, j
+            for slot, j in ((24, j1), (27, j2)):
+                if j < 0:
+                    f[slot] = f[slot + 1] = f[slot + 2] = 0.0
+                else:
+                    f[slot] = sw[j, 9] - s[9]
+                    f[slot + 1] = sw[j, 10] - s[10]
+                    f[slot + 2] = sw[j, 11] - s[11]
+            f[30] = 1.0 if p < 0 else 0.0
+            f[31] = levels[i]
+            f[32] = baseline[w, i, 0] / hover_thrust - 1.0
+            f[33], f[34], f[35] = baseline[w, i, 1], baseline[w, i, 2], baseline[w, i, 3]
+            f[36] = time[w] - t_land
+            for k in range(OBS_DIM):
+                v = f[k] * inv_scale[k]
+                if not math.isfinite(v):
+                    v = 0.0
+                out[w, i, k] = min(max(v, -OBS_LIMIT), OBS_LIMIT)
+
+
+def observation_scales() -> np.ndarray:
+    """``1 / scale`` of each feature, (OBS_DIM,)."""
+    return _SCALES.copy()

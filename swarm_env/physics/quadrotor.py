@@ -44,7 +44,7 @@ N_CONTROLS = 4
 # 5-tuple (m, g, Jx, Jy, Jz) of QuadParams.constants.
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"}, inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def derivative(s, u, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """ds/dt of one drone, eqs. (1)-(4).
 
@@ -82,7 +82,7 @@ def derivative(s, u, c):  # type: ignore[no-untyped-def]  # pragma: no cover - c
     )
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"}, inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _axpy(s, k, f):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     return (
         s[0] + f * k[0], s[1] + f * k[1], s[2] + f * k[2], s[3] + f * k[3],
@@ -91,7 +91,7 @@ def _axpy(s, k, f):  # type: ignore[no-untyped-def]  # pragma: no cover - compil
     )  # fmt: skip
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"}, inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def rk4(s, u, h, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """One classical RK4 step of ``h`` seconds with the input held (zero-order hold).
 
@@ -111,20 +111,20 @@ def rk4(s, u, h, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compi
     return _axpy(_axpy(_axpy(_axpy(s, k1, h / 6.0), k2, h / 3.0), k3, h / 3.0), k4, h / 6.0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"}, inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def load_state(a, r):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """Row ``r`` of a (rows, 12) array as a 12-tuple."""
     return (a[r, 0], a[r, 1], a[r, 2], a[r, 3], a[r, 4], a[r, 5], a[r, 6], a[r, 7], a[r, 8], a[r, 9], a[r, 10], a[r, 11])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"}, inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def store_state(a, r, s):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """Write the 12-tuple ``s`` into row ``r`` of a (rows, 12) array."""
     for k in range(12):
         a[r, k] = s[k]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"}, inline="always")
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def body_to_inertial(s):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """The matrix M of eq. (3), row-major, mapping body velocities to inertial (z up) ones.
 
@@ -140,14 +140,14 @@ def body_to_inertial(s):  # type: ignore[no-untyped-def]  # pragma: no cover - c
     )  # fmt: skip
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"})
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _dynamics_rows(states: np.ndarray, controls: np.ndarray, out: np.ndarray, c: tuple) -> None:  # pragma: no cover - compiled
     for r in range(states.shape[0]):
         u = (controls[r, 0], controls[r, 1], controls[r, 2], controls[r, 3])
         store_state(out, r, derivative(load_state(states, r), u, c))
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"})
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _rk4_rows(states: np.ndarray, controls: np.ndarray, dt: float, substeps: int, c: tuple) -> None:  # pragma: no cover - compiled
     h = dt / substeps
     for r in range(states.shape[0]):

@@ -55,7 +55,7 @@ def formation_reference(sw, i, parents, offsets, lx, ly, zf):  # type: ignore[no
     return sw[p, 9] + offsets[i, 0], sw[p, 10] + offsets[i, 1], sw[p, 11] + offsets[i, 2]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp", "nsz", "reassoc"})
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def step_worlds(
     state: np.ndarray,  # (W, N, 12) in/out
     integ: np.ndarray,  # (W, N, 3) in/out
@@ -207,7 +207,11 @@ def step_worlds(
                     elif not on_deck and s[11] <= cparams[C_WATER]:
                         status[w, i] = FAILED
                         failure[w, i] = WATER
-                    elif math.cos(s[6]) * math.cos(s[7]) < cparams[C_COS_TILT]:
+                    elif (
+                        # cos(t) cos(p) >= 1 - (t^2 + p^2) / 2: skip the trigonometry while far from the limit
+                        s[6] * s[6] + s[7] * s[7] > 2.0 * (1.0 - cparams[C_COS_TILT])
+                        and math.cos(s[6]) * math.cos(s[7]) < cparams[C_COS_TILT]
+                    ):
                         status[w, i] = FAILED
                         failure[w, i] = TILT_LIMIT
                     elif math.hypot(s[9] - pose[0], s[10] - pose[1]) > cparams[C_ARENA] or s[11] > cparams[C_CEILING]:

@@ -165,7 +165,12 @@ def _rows(state: np.ndarray, control: np.ndarray) -> tuple[np.ndarray, np.ndarra
         raise ValueError(f"state: expected shape (..., 12), got {state.shape}")
     if control.shape[-1:] != (N_CONTROLS,):
         raise ValueError(f"control: expected shape (..., 4), got {control.shape}")
-    lead = np.broadcast_shapes(state.shape[:-1], control.shape[:-1])
+    try:
+        lead = np.broadcast_shapes(state.shape[:-1], control.shape[:-1])
+    except ValueError:
+        raise ValueError(
+            f"state and control: expected broadcastable leading shapes, got state {state.shape} and control {control.shape}"
+        ) from None
     s = np.ascontiguousarray(np.broadcast_to(state, (*lead, N_STATES))).reshape(-1, N_STATES)
     u = np.ascontiguousarray(np.broadcast_to(control, (*lead, N_CONTROLS))).reshape(-1, N_CONTROLS)
     return s, u, lead

@@ -2,8 +2,8 @@
 
 One compiled pass fills ``(n_worlds, n_drones, OBS_DIM)`` float32 for every drone of every
 world; the PettingZoo env shows one world's rows as a dict, the vector env all rows.
-Every feature is clipped to [-10, 10] and a non-finite value becomes 0, so an observation is
-always finite.
+Every feature is clipped to [-10, 10] (so +-inf becomes +-10) and NaN becomes 0, so an
+observation is always finite.
 """
 
 from __future__ import annotations
@@ -86,11 +86,18 @@ def observe_into(
     horizontal distance to its slot in deck coordinates."""
     n_drones = state.shape[1]
     f = np.empty(OBS_DIM)
+    vel = np.empty((n_drones, 3))  # inertial velocities, computed once per drone
     for w in worlds:
         sw = state[w]
         pose = deck[w]
         lx, ly, _ = deck_point(pose, slots[0, 0], slots[0, 1])
         lead = surface_below(pose, lx, ly)
+        for i in range(n_drones):
+            s = sw[i]
+            m = body_to_inertial(s)
+            vel[i, 0] = m[0] * s[0] + m[1] * s[1] + m[2] * s[2]
+            vel[i, 1] = m[3] * s[0] + m[4] * s[1] + m[5] * s[2]
+            vel[i, 2] = m[6] * s[0] + m[7] * s[1] + m[8] * s[2]
         for i in range(n_drones):
             s = sw[i]
             for k in range(9):
@@ -103,18 +110,13 @@ def observe_into(
             if p < 0:
                 f[12], f[13], f[14] = lead[3], lead[4], lead[5]
             else:
-                sp = sw[p]
-                m = body_to_inertial(sp)
-                f[12] = m[0] * sp[0] + m[1] * sp[1] + m[2] * sp[2]
-                f[13] = m[3] * sp[0] + m[4] * sp[1] + m[5] * sp[2]
-                f[14] = m[6] * sp[0] + m[7] * sp[1] + m[8] * sp[2]
+                f[12], f[13], f[14] = vel[p, 0], vel[p, 1], vel[p, 2]
             sf = surface_below(pose, s[9], s[10])
             f[15] = sf[1] - slots[i, 0]
             f[16] = sf[2] - slots[i, 1]
             slot_distance[w, i] = math.hypot(f[15], f[16])
             f[17] = s[11] - sf[0]
-            m = body_to_inertial(s)
-            f[18] = m[6] * s[0] + m[7] * s[1] + m[8] * s[2] - sf[5]
+            f[18] = vel[i, 2] - sf[5]
             f[19], f[20], f[21] = sf[3], sf[4], sf[5]
             f[22], f[23] = pose[6], pose[7]
             # two nearest other drones
@@ -130,23 +132,24 @@ def observe_into(
                     d1, j1 = d, j
                 elif d < d2:
                     d2, j2 = d, j
-            for slot, j in ((24, j1), (27, j2)):
-                if j < 0:
-                    f[slot] = f[slot + 1] = f[slot + 2] = 0.0
-                else:
-                    f[slot] = sw[j, 9] - s[9]
-                    f[slot + 1] = sw[j, 10] - s[10]
-                    f[slot + 2] = sw[j, 11] - s[11]
+            f[24] = sw[j1, 9] - s[9]
+            f[25] = sw[j1, 10] - s[10]
+            f[26] = sw[j1, 11] - s[11]
+            if j2 < 0:  # a single drone has one neighbour
+                j2 = j1
+            f[27] = sw[j2, 9] - s[9]
+            f[28] = sw[j2, 10] - s[10]
+            f[29] = sw[j2, 11] - s[11]
             f[30] = 1.0 if p < 0 else 0.0
             f[31] = levels[i]
             f[32] = baseline[w, i, 0] / hover_thrust - 1.0
             f[33], f[34], f[35] = baseline[w, i, 1], baseline[w, i, 2], baseline[w, i, 3]
             f[36] = time[w] - t_land
+            o = out[w, i]
             for k in range(OBS_DIM):
                 v = f[k] * inv_scale[k]
-                if not math.isfinite(v):
-                    v = 0.0
-                out[w, i, k] = min(max(v, -OBS_LIMIT), OBS_LIMIT)
+                v = 0.0 if v != v else v  # NaN -> 0; +-inf is clipped below
+                o[k] = min(max(v, -OBS_LIMIT), OBS_LIMIT)
 
 
 def observation_scales() -> np.ndarray:

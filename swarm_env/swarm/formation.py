@@ -91,6 +91,7 @@ class FormationConfig:
     n_drones: int = field(init=False)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "parents", tuple(int(p) if isinstance(p, np.integer) else p for p in self.parents))
         n = len(self.parents)
         if n < 1:
             raise ConfigError("parents: expected at least one drone, got none")

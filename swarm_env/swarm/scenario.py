@@ -130,7 +130,7 @@ class ScenarioConfig:
             bad = int(np.flatnonzero(~inside)[0])
             raise ConfigError(
                 f"deck.extent: expected a deck holding every landing slot {self.slot_margin} m inside, "
-                f"got extent {tuple(self.deck.extent)} with drone_{bad}'s slot at {tuple(slots[bad].round(3))}"
+                f"got extent {tuple(self.deck.extent)} with drone_{bad}'s slot at {tuple(slots[bad].round(3).tolist())}"
             )
 
     @property

@@ -249,12 +249,14 @@ class SwarmSimulator:
         return np.ascontiguousarray(arr)
 
     def run(self, residual: np.ndarray | None = None, max_steps: int | None = None) -> None:
-        """Step until every world is done or truncated (or ``max_steps`` steps)."""
+        """Step each world until it is done or truncated (at most ``max_steps`` steps in all)."""
         limit = self.scenario.max_steps if max_steps is None else max_steps
         for _ in range(limit):
-            if np.all(self.done | self.truncated):
+            running = ~(self.done | self.truncated)
+            if not running.any():
                 break
-            self.step(residual)
+            # a finished world stays as it ended, whatever batch it runs in
+            self.step(residual, active=running)
 
     # ---------------------------------------------------------------- metrics
     def swarm_energies(self) -> tuple[np.ndarray, np.ndarray]:

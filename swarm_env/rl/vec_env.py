@@ -1,0 +1,187 @@
+"""A Stable-Baselines3 ``VecEnv`` over the batched landing task: one slot per drone.
+
+``num_envs = n_worlds * n_drones``; slot ``w * n_drones + i`` is drone ``i`` of world ``w``,
+and one shared policy acts for all of them.
+
+Drones that end before their world. A drone's episode ends on the step it touches down or
+fails (``done`` True, ``infos[slot]["terminal_observation"]`` its last observation), or when
+its world reaches ``max_steps`` (``done`` True and ``infos[slot]["TimeLimit.truncated"]``
+True, so SB3 bootstraps). Its world keeps flying the other drones; until the world resets,
+the ended slot is *idle*: ``done`` False, reward 0, its observation that of the landed (or
+failed) drone, ``infos[slot]["idle"]`` True, and its actions are ignored. A world resets
+by itself, with the next seed, once all its drones have ended. With the LQR-I underneath,
+the drones of a world touch down within about a second of each other, so idle steps are a
+small fraction of the data; a ``VecMonitor`` adds a slot's idle steps to the length (not the
+reward) of its next episode.
+
+Seeding: ``seed(k)`` makes the next ``reset()`` start world ``w`` with episode seed ``k + w``;
+each later automatic reset takes the next unused seed ``k + n_worlds, k + n_worlds + 1, ...``
+in world order, so a run is reproducible from its seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+
+from swarm_env.rl.actions import ActionConfig
+from swarm_env.rl.observations import OBS_DIM, OBS_LIMIT
+from swarm_env.rl.rewards import RewardConfig
+from swarm_env.rl.task import LandingTask
+from swarm_env.swarm.scenario import ScenarioConfig
+from swarm_env.swarm.simulator import FLYING, LANDED
+
+__all__ = ["SwarmVecEnv"]
+
+
+class SwarmVecEnv(VecEnv):
+    """All drones of ``n_worlds`` worlds as one SB3 vector env (see the module docstring).
+
+    Args:
+        scenario: a :class:`~swarm_env.swarm.scenario.ScenarioConfig` or preset name.
+        n_worlds: number of worlds; ``num_envs = n_worlds * 10``.
+        action_mode: ``"residual"``, ``"setpoint"`` or ``"direct"``.
+        baseline: the LQR-I law under the residual modes.
+        rewards: reward weights.
+        actions: action scales.
+        max_steps: control steps before truncation; default the scenario's.
+        seed: seed of the first reset.
+        action_repeat: control steps each action is held for (the policy period is
+            ``action_repeat * control_period``); rewards are summed over them.
+    """
+
+    def __init__(
+        self,
+        scenario: ScenarioConfig | str = "paper",
+        n_worlds: int = 64,
+        *,
+        action_mode: str = "residual",
+        baseline: str = "paper",
+        rewards: RewardConfig | None = None,
+        actions: ActionConfig | None = None,
+        max_steps: int | None = None,
+        seed: int | None = None,
+        action_repeat: int = 1,
+    ) -> None:
+        self.task = LandingTask(scenario, n_worlds, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions)
+        self.n_worlds, self.n_drones = self.task.n_worlds, self.task.n_drones
+        self.max_steps = self.task.scenario.max_steps if max_steps is None else int(max_steps)
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps: expected an integer >= 1, got {max_steps!r}")
+        if int(action_repeat) < 1:
+            raise ValueError(f"action_repeat: expected an integer >= 1, got {action_repeat!r}")
+        self.action_repeat = int(action_repeat)
+        obs_space = gymnasium.spaces.Box(-OBS_LIMIT, OBS_LIMIT, (OBS_DIM,), np.float32)
+        act_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
+        super().__init__(self.n_worlds * self.n_drones, obs_space, act_space)
+        self._next_seed = 0 if seed is None else int(seed)
+        self._seeded = seed is not None
+        self._actions = np.zeros((self.n_worlds, self.n_drones, 4), dtype=np.float32)
+        self._ended = np.zeros((self.n_worlds, self.n_drones), dtype=bool)
+        self._obs: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ seeding
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """Seed the next reset: world ``w`` gets episode seed ``seed + w``."""
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1)[0])
+        self._next_seed = int(seed)
+        self._seeded = True
+        return [int(seed) + w for w in range(self.n_worlds)]
+
+    def _take_seeds(self, count: int) -> np.ndarray:
+        seeds = self._next_seed + np.arange(count, dtype=np.int64)
+        self._next_seed += count
+        return seeds
+
+    # --------------------------------------------------------------------- core
+    def reset(self) -> VecEnvObs:
+        """Reset every world; returns observations (num_envs, 37) float32."""
+        if not self._seeded:
+            self.seed(None)
+        obs = self.task.reset(seeds=self._take_seeds(self.n_worlds))
+        self._ended[:] = False
+        self._reset_seeds()
+        self._reset_options()
+        self._obs = obs
+        return obs.reshape(self.num_envs, OBS_DIM).copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Store the actions (num_envs, 4) of the next step."""
+        a = np.asarray(actions, dtype=np.float32)
+        if a.shape != (self.num_envs, 4):
+            raise ValueError(f"actions: expected shape ({self.num_envs}, 4), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
+            raise ValueError(f"actions: expected finite values, got {a[bad].tolist()} for slot {bad}")
+        self._actions[...] = a.reshape(self.n_worlds, self.n_drones, 4)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Advance every world by ``action_repeat`` control steps."""
+        if self._obs is None:
+            raise RuntimeError("step() called before reset(): call reset() first")
+        task, sim = self.task, self.task.sim
+        idle = self._ended.copy()  # drones that had ended before this step
+        total = np.zeros((self.n_worlds, self.n_drones), dtype=np.float32)
+        truncated_world = np.zeros(self.n_worlds, dtype=bool)
+        for _ in range(self.action_repeat):
+            live = ~truncated_world & ~np.all(self._ended, axis=1)
+            obs, reward, _, _ = task.step(self._actions, active=live)
+            total += reward
+            self._ended |= sim.status != FLYING
+            truncated_world |= live & (sim.step_count >= self.max_steps)
+        terminated = (sim.status != FLYING) & ~idle
+        truncated = truncated_world[:, None] & (sim.status == FLYING) & ~idle
+        done = terminated | truncated
+        self._ended |= truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        flat_obs = obs.reshape(self.num_envs, OBS_DIM)
+        for slot in np.flatnonzero(idle.reshape(-1)):
+            infos[slot]["idle"] = True
+        for slot in np.flatnonzero(done.reshape(-1)):
+            w, i = divmod(int(slot), self.n_drones)
+            info = infos[slot]
+            info["terminal_observation"] = flat_obs[slot].copy()
+            info["TimeLimit.truncated"] = bool(truncated[w, i])
+            info["landed"] = bool(sim.status[w, i] == LANDED)
+            info["failure"] = sim.failure_reason(w, i) if terminated[w, i] else "timeout"
+        out = flat_obs.copy()
+        worlds_done = np.flatnonzero(np.all(self._ended, axis=1))
+        if worlds_done.size:
+            fresh = task.reset(seeds=self._take_seeds(worlds_done.size), worlds=worlds_done)
+            self._ended[worlds_done] = False
+            rows = (worlds_done[:, None] * self.n_drones + np.arange(self.n_drones)).reshape(-1)
+            out[rows] = fresh[worlds_done].reshape(-1, OBS_DIM)
+        self._obs = out
+        return out, total.reshape(-1), done.reshape(-1), infos
+
+    # ------------------------------------------------------- VecEnv plumbing
+    def close(self) -> None:
+        """Nothing to release."""
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """The attribute of the task, repeated for each selected slot."""
+        return [getattr(self.task, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set an attribute of the shared task."""
+        setattr(self.task, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        """Call a method of the shared task once per selected slot."""
+        return [getattr(self.task, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type[gymnasium.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        """No slot is a gymnasium env, so none is wrapped."""
+        return [False for _ in self._get_indices(indices)]
+
+    def _get_indices(self, indices: VecEnvIndices) -> Sequence[int]:
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)

@@ -1,0 +1,365 @@
+"""The batched swarm simulator: the paper's landing, batching, contact, failures, residuals, energies."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from swarm_env.physics.deck import DeckConfig, surface_at
+from swarm_env.physics.quadrotor import dynamics, hover_control
+from swarm_env.swarm import kernel
+from swarm_env.swarm.scenario import FAILURE_REASONS, make_scenario
+from swarm_env.swarm.simulator import FAILED, FLYING, LANDED, SwarmSimulator
+
+G, MASS = 9.81, 0.8
+X, Y, Z = 9, 10, 11
+PHI = 7
+
+
+@pytest.fixture(scope="module")
+def paper_landing() -> SwarmSimulator:
+    sim = SwarmSimulator("paper", seed=0)
+    sim.run()
+    return sim
+
+
+@pytest.fixture(scope="module")
+def tracking_landing() -> SwarmSimulator:
+    sim = SwarmSimulator("paper", law="tracking", seed=0)
+    sim.run()
+    return sim
+
+
+def hover_everyone(sim: SwarmSimulator) -> np.ndarray:
+    """A ``direct`` input holding every drone at hover thrust, (n_worlds, n_drones, 4)."""
+    return np.broadcast_to(hover_control(sim.scenario.quad), (sim.n_worlds, sim.n_drones, 4)).copy()
+
+
+# ------------------------------------------------------------------ the paper's landing
+
+
+def test_paper_law_lands_all_ten_drones_softly(paper_landing: SwarmSimulator) -> None:
+    sim = paper_landing
+    np.testing.assert_array_equal(sim.status[0], LANDED)
+    np.testing.assert_array_equal(sim.failure[0], 0)
+    td = sim.touchdown[0]
+    assert np.all(td[:, kernel.TD_TIME] > 15.0)  # after the landing command
+    assert np.all((td[:, kernel.TD_NORMAL] > 0.0) & (td[:, kernel.TD_NORMAL] < 1.0))
+    assert np.all(td[:, kernel.TD_ENERGY] < 0.1)
+    assert np.all(td[:, kernel.TD_TILT] < 1.0)
+
+
+def test_paper_law_lands_in_a_line_7_m_apart_in_x(paper_landing: SwarmSimulator) -> None:
+    deck_x = np.sort(paper_landing.touchdown[0, :, kernel.TD_DECK_X])
+    np.testing.assert_allclose(np.diff(deck_x), 7.0, atol=0.1)
+
+
+def test_paper_law_lands_each_tree_level_at_one_deck_y(paper_landing: SwarmSimulator) -> None:
+    # Recorded behaviour: each level lands on its own line in y (the paper's law lags the deck's
+    # y motion, and Table II's offsets correct x only), so the levels' y differ from each other.
+    deck_y = paper_landing.touchdown[0, :, kernel.TD_DECK_Y]
+    for level in range(4):
+        on_level = deck_y[paper_landing.levels == level]
+        assert np.ptp(on_level) < 0.05, (level, on_level)
+
+
+def test_landed_drones_ride_the_deck(paper_landing: SwarmSimulator) -> None:
+    sim = paper_landing
+    surface = surface_at(sim.deck[0], sim.state[0, :, X:Z])
+    np.testing.assert_allclose(sim.state[0, :, Z], surface["height"], atol=1e-9)
+    np.testing.assert_allclose(
+        surface["deck_xy"], sim.touchdown[0, :, kernel.TD_DECK_X : kernel.TD_DECK_Y + 1], atol=1e-9
+    )
+    inertial_velocity = dynamics(sim.state[0], hover_control(sim.scenario.quad), params=sim.scenario.quad)[:, X : Z + 1]
+    np.testing.assert_allclose(inertial_velocity, surface["velocity"], atol=1e-9)
+
+
+def test_outcomes_report_the_touchdown_record(paper_landing: SwarmSimulator) -> None:
+    outcomes = paper_landing.outcomes(0)
+    assert [o.id for o in outcomes] == [f"drone_{i}" for i in range(10)]
+    assert [o.role for o in outcomes] == ["leader"] + ["follower"] * 9
+    assert [o.parent for o in outcomes] == [None, "drone_0", "drone_0", "drone_1", "drone_1", "drone_1",
+                                            "drone_2", "drone_2", "drone_4", "drone_6"]  # fmt: skip
+    assert [o.level for o in outcomes] == [0, 1, 1, 2, 2, 2, 2, 2, 3, 3]
+    for i, o in enumerate(outcomes):
+        td = paper_landing.touchdown[0, i]
+        assert o.landed
+        assert o.failure is None
+        assert o.impact_energy_j == td[kernel.TD_ENERGY]
+        assert o.normal_speed_mps == td[kernel.TD_NORMAL]
+        assert o.touchdown_deck_xy == (td[kernel.TD_DECK_X], td[kernel.TD_DECK_Y])
+        slot = paper_landing.slots[i]
+        assert o.landing_error_m == pytest.approx(math.dist(o.touchdown_deck_xy, slot), abs=1e-12)
+
+
+def test_tracking_law_lands_all_ten_drones(tracking_landing: SwarmSimulator) -> None:
+    sim = tracking_landing
+    np.testing.assert_array_equal(sim.status[0], LANDED)
+    assert np.all(sim.touchdown[0, :, kernel.TD_NORMAL] < 1.0)
+    assert np.all(sim.touchdown[0, :, kernel.TD_ENERGY] < 0.5)
+    assert sim.touchdown[0, 0, kernel.TD_ERROR] < 0.05  # the leader lands on its slot
+
+
+def test_first_command_of_the_paper_law_is_hover() -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    sim.step()
+    np.testing.assert_allclose(sim.baseline_command[0], np.tile(sim.u_trim, (10, 1)), atol=1e-8)
+
+
+def test_step_applies_eq13_and_integrates_the_position_error() -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    rng = np.random.default_rng(0)
+    sim.state[0] += rng.normal(scale=0.1, size=(10, 12))
+    x0, xi0 = sim.state[0].copy(), sim.integrators[0].copy()
+    sim.step()
+    # eq. (13), absolute state fed back: u = u_trim + Ki xi - Kp x
+    expected = sim.u_trim + xi0 @ sim.gains.ki.T - x0 @ sim.gains.kp.T
+    np.testing.assert_allclose(sim.baseline_command[0], expected, rtol=1e-12, atol=1e-9)
+    np.testing.assert_array_equal(sim.command[0], sim.baseline_command[0])
+    # references at t = 0: the leader's slot (2, 2) on the deck at the origin, altitude 10 m;
+    # each follower its parent's measured position plus its Table II offset
+    parents = sim.scenario.formation.parent_array
+    expected_ref = x0[parents, X : Z + 1] + np.asarray(sim.scenario.formation.offsets)
+    expected_ref[0] = (2.0, 2.0, 10.0)
+    np.testing.assert_allclose(sim.reference[0, :, :3], expected_ref, atol=1e-12)
+    np.testing.assert_allclose(sim.integrators[0], xi0 + sim.dt * (expected_ref - x0[:, X : Z + 1]), atol=1e-12)
+
+
+# ------------------------------------------------------------------ batching and seeds
+
+
+def test_batched_worlds_equal_one_world_runs() -> None:
+    seeds = (5, 6, 7)
+    batched = SwarmSimulator("rough_sea", 3, seed=seeds[0])
+    np.testing.assert_array_equal(batched.seeds, seeds)
+    n_steps = 5000  # past every touchdown, with landed drones riding the deck since
+    for _ in range(n_steps):
+        batched.step()
+    assert batched.done.all()
+    for w, seed in enumerate(seeds):
+        single = SwarmSimulator("rough_sea", 1, seed=seed)
+        for _ in range(n_steps):
+            single.step()
+        np.testing.assert_array_equal(batched.state[w], single.state[0])
+        np.testing.assert_array_equal(batched.status[w], single.status[0])
+        np.testing.assert_array_equal(batched.failure[w], single.failure[0])
+        np.testing.assert_array_equal(batched.touchdown[w], single.touchdown[0])
+        np.testing.assert_array_equal(batched.integrators[w], single.integrators[0])
+        np.testing.assert_array_equal(batched.deck[w], single.deck[0])
+    assert not np.array_equal(batched.state[0], batched.state[1])
+
+
+def test_run_ends_each_world_when_it_is_done() -> None:
+    # The same seed should give the same episode whatever the batch it runs in, including its
+    # length and final state: a world that is done should not be stepped on while others fly.
+    batched = SwarmSimulator("rough_sea", 3, seed=5)
+    batched.run()
+    for w, seed in enumerate((5, 6, 7)):
+        single = SwarmSimulator("rough_sea", 1, seed=seed)
+        single.run()
+        assert batched.step_count[w] == single.step_count[0], (w, batched.step_count, single.step_count)
+        np.testing.assert_array_equal(batched.state[w], single.state[0])
+
+
+def test_resetting_one_world_gives_the_seeds_episode() -> None:
+    sim = SwarmSimulator("rough_sea", 3, seed=5)
+    for _ in range(50):
+        sim.step()
+    sim.reset(seeds=[6], worlds=[1])
+    fresh = SwarmSimulator("rough_sea", 1, seed=6)
+    np.testing.assert_array_equal(sim.state[1], fresh.state[0])
+    np.testing.assert_array_equal(sim.deck[1], fresh.deck[0])
+    assert sim.step_count.tolist() == [50, 0, 50]
+
+
+def test_inactive_worlds_do_not_move() -> None:
+    sim = SwarmSimulator("paper", 2, seed=0)
+    before = sim.state.copy()
+    sim.step(active=np.array([True, False]))
+    assert not np.array_equal(sim.state[0], before[0])
+    np.testing.assert_array_equal(sim.state[1], before[1])
+    assert sim.step_count.tolist() == [1, 0]
+
+
+# ------------------------------------------------------------------ contact and failures
+
+
+@pytest.mark.parametrize(
+    ("deck", "surface_velocity"),
+    [
+        (DeckConfig(velocity=(0.0, 0.0, 0.0), heave=()), lambda t: np.zeros(3)),
+        (DeckConfig(), lambda t: np.array([0.5, 0.5, 0.1 * math.cos(0.1 * t)])),
+    ],
+    ids=["still_deck", "paper_deck"],
+)
+def test_touchdown_record_of_a_dropped_drone(deck: DeckConfig, surface_velocity) -> None:  # type: ignore[no-untyped-def]
+    sim = SwarmSimulator(make_scenario("paper", deck=deck), seed=0)
+    sim.state[0, 0, X : Z + 1] = (2.0, 2.0, 0.5)  # above the leader's slot, at rest
+    command = hover_everyone(sim)
+    command[0, 0, 0] = 0.0  # the leader falls freely
+    for _ in range(100):
+        sim.step(command, direct=True)
+        if sim.status[0, 0] != FLYING:
+            break
+    assert sim.status[0, 0] == LANDED
+    td = sim.touchdown[0, 0]
+    t = td[kernel.TD_TIME]
+    z_deck = math.sin(0.1 * t) if deck.heave else 0.0
+    # first control step whose end is at or below the deck
+    assert 0.5 - G * t**2 / 2 <= z_deck < 0.5 - G * (t - 0.01) ** 2 / 2
+    relative = np.array([0.0, 0.0, -G * t]) - surface_velocity(t)
+    assert td[kernel.TD_NORMAL] == pytest.approx(-relative[2], abs=1e-9)
+    assert td[kernel.TD_TANGENTIAL] == pytest.approx(math.hypot(relative[0], relative[1]), abs=1e-9)
+    assert td[kernel.TD_ENERGY] == pytest.approx(0.5 * MASS * relative @ relative, abs=1e-9)
+    deck_xy = np.array([2.0, 2.0]) - np.asarray(deck.velocity[:2]) * t
+    np.testing.assert_allclose(td[[kernel.TD_DECK_X, kernel.TD_DECK_Y]], deck_xy, atol=1e-9)
+    assert td[kernel.TD_ERROR] == pytest.approx(math.dist(deck_xy, (2.0, 2.0)), abs=1e-9)
+    assert td[kernel.TD_TILT] == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_array_equal(sim.status[0, 1:], FLYING)
+
+
+def test_a_drone_over_the_water_fails_with_water() -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    deck_x = sim.deck[0, 0]
+    assert deck_x + 80.0 > sim.scenario.deck.extent[1]  # beyond the deck's far edge
+    sim.state[0, 5, X : Z + 1] = (deck_x + 80.0, 0.0, 0.05)
+    command = hover_everyone(sim)
+    command[0, 5, 0] = 0.0
+    for _ in range(50):
+        sim.step(command, direct=True)
+        if sim.status[0, 5] != FLYING:
+            break
+    assert sim.status[0, 5] == FAILED
+    assert FAILURE_REASONS[sim.failure[0, 5]] == "water"
+    outcome = sim.outcomes(0)[5]
+    assert outcome.failure == "water"
+    assert not outcome.landed
+    assert outcome.touchdown_time_s is None and outcome.impact_energy_j is None
+    assert np.all(np.isnan(sim.touchdown[0, 5]))
+    assert sim.status[0].tolist().count(FLYING) == 9
+
+
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        ({PHI: math.radians(70.0)}, "tilt_limit"),
+        ({X: 250.0}, "out_of_arena"),
+        ({Z: 61.0}, "out_of_arena"),
+    ],
+)
+def test_failure_modes(change: dict[int, float], reason: str) -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    for k, value in change.items():
+        sim.state[0, 3, k] = value
+    sim.step(hover_everyone(sim), direct=True)
+    assert sim.status[0, 3] == FAILED
+    assert sim.outcomes(0)[3].failure == reason
+    assert sim.status[0].tolist().count(FLYING) == 9
+
+
+def test_two_drones_closer_than_the_safe_distance_both_fail_with_collision() -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    assert sim.scenario.contact.safe_distance == 1.0
+    sim.state[0, 1, X : Z + 1] = sim.state[0, 0, X : Z + 1] + (0.5, 0.0, 0.0)
+    sim.step(hover_everyone(sim), direct=True)
+    assert [FAILURE_REASONS[c] for c in sim.failure[0, :2]] == ["collision", "collision"]
+    np.testing.assert_array_equal(sim.status[0, :2], FAILED)
+    np.testing.assert_array_equal(sim.status[0, 2:], FLYING)
+    assert [o.failure for o in sim.outcomes(0)[:2]] == ["collision", "collision"]
+
+
+def test_drones_just_beyond_the_safe_distance_do_not_collide() -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    sim.state[0, 1, X : Z + 1] = sim.state[0, 0, X : Z + 1] + (0.0, 0.6, 0.85)  # 1.04 m apart
+    sim.step(hover_everyone(sim), direct=True)
+    np.testing.assert_array_equal(sim.status[0], FLYING)
+
+
+def test_a_nan_residual_fails_the_drone_and_keeps_its_last_finite_state() -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    residual = np.zeros((1, 10, 4))
+    residual[0, 3, 0] = np.nan
+    before = sim.state[0, 3].copy()
+    sim.step(residual)
+    assert sim.status[0, 3] == FAILED
+    assert FAILURE_REASONS[sim.failure[0, 3]] == "non_finite_state"
+    assert sim.outcomes(0)[3].failure == "non_finite_state"
+    np.testing.assert_array_equal(sim.state[0, 3], before)
+    for _ in range(10):
+        sim.step(residual)
+    assert np.all(np.isfinite(sim.state))
+    np.testing.assert_array_equal(sim.state[0, 3], before)
+    assert sim.status[0].tolist().count(FLYING) == 9
+
+
+def test_still_flying_at_truncation_is_a_timeout() -> None:
+    sim = SwarmSimulator(make_scenario("paper", max_time=1.0), seed=0)
+    sim.run()
+    assert sim.step_count[0] == 100
+    assert sim.truncated[0] and not sim.done[0]
+    assert {o.failure for o in sim.outcomes(0)} == {"timeout"}
+
+
+# ------------------------------------------------------------------ residuals and set-points
+
+
+def test_zero_residual_reproduces_the_baseline_exactly() -> None:
+    baseline = SwarmSimulator("paper", seed=0)
+    zero = SwarmSimulator("paper", seed=0)
+    for _ in range(300):
+        baseline.step()
+        zero.step(np.zeros((1, 10, 4)), np.zeros((1, 10, 4)))
+    np.testing.assert_array_equal(zero.state, baseline.state)
+    np.testing.assert_array_equal(zero.command, baseline.command)
+    np.testing.assert_array_equal(zero.integrators, baseline.integrators)
+
+
+def test_a_thrust_residual_adds_to_the_command_and_changes_the_trajectory() -> None:
+    baseline = SwarmSimulator("paper", seed=0)
+    pushed = SwarmSimulator("paper", seed=0)
+    residual = np.zeros((1, 10, 4))
+    residual[..., 0] = 1.0  # N
+    for _ in range(100):
+        baseline.step()
+        pushed.step(residual)
+    np.testing.assert_array_equal(pushed.command, pushed.baseline_command + residual)
+    assert np.all(pushed.state[0, :, Z] > baseline.state[0, :, Z] + 0.005)  # m, after 1 s
+
+
+def test_a_setpoint_offset_moves_the_reference() -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    setpoint = np.zeros((1, 10, 4))
+    setpoint[0, :, 2] = 1.5
+    sim.step(setpoint=setpoint)
+    assert sim.reference[0, 0, 2] == pytest.approx(10.0 + 1.5)
+
+
+@pytest.mark.parametrize("name", ["residual", "setpoint"])
+def test_inputs_of_the_wrong_shape_raise_value_error(name: str) -> None:
+    sim = SwarmSimulator("paper", seed=0)
+    with pytest.raises(ValueError, match=rf"{name}: expected shape \(1, 10, 4\), got \(10, 4\)"):
+        sim.step(**{name: np.zeros((10, 4))})
+
+
+# ------------------------------------------------------------------ energies
+
+
+def test_energies_at_the_start_are_potential_only() -> None:
+    ke, pe = SwarmSimulator("paper", 2, seed=0).swarm_energies()
+    np.testing.assert_array_equal(ke, [0.0, 0.0])
+    np.testing.assert_allclose(pe, 10 * MASS * G * 10.0, rtol=1e-15)  # ten drones at 10 m: 784.8 J
+
+
+def test_energies_are_half_m_v_squared_and_m_g_z_summed() -> None:
+    sim = SwarmSimulator("rough_sea", 2, seed=3)
+    for _ in range(1800):
+        sim.step()
+    quad = sim.scenario.quad
+    inertial_velocity = dynamics(sim.state, hover_control(quad), params=quad)[..., X : Z + 1]
+    ke, pe = sim.swarm_energies()
+    speed_squared = np.sum(inertial_velocity**2, axis=-1)
+    assert np.all(speed_squared.sum(axis=1) > 1.0)  # the swarm is moving
+    np.testing.assert_allclose(ke, [0.5 * MASS * speed_squared[w].sum() for w in range(2)], rtol=1e-12)
+    np.testing.assert_allclose(pe, [MASS * G * sim.state[w, :, Z].sum() for w in range(2)], rtol=1e-12)

@@ -82,6 +82,4 @@ def reject_unknown(kind: str, given: dict[str, Any], known: Sequence[str]) -> No
     """Raise ``TypeError`` for keyword arguments that ``kind`` does not take."""
     unknown = sorted(set(given) - set(known))
     if unknown:
-        raise TypeError(
-            f"{kind}() got unexpected keyword argument(s) {unknown}; expected some of {sorted(known)}"
-        )
+        raise TypeError(f"{kind}() got unexpected keyword argument(s) {unknown}; expected some of {sorted(known)}")

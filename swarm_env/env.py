@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import os
 import warnings
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -26,89 +26,97 @@ _STATUS_NAMES = {FLYING: "flying", LANDED: "landed", FAILED: "failed"}
 
 
 def _observation_table() -> str:
-    rows = [f"    | {i:>2} | {name:<16} | {scale:>6g} | {meaning} |" for i, (name, scale, meaning) in enumerate(OBS_FEATURES)]
+    rows = [
+        f"    | {i:>2} | {name:<16} | {scale:>6g} | {meaning} |"
+        for i, (name, scale, meaning) in enumerate(OBS_FEATURES)
+    ]
     return "\n".join(rows)
 
 
 class SwarmLandingEnv(ParallelEnv):
     """Ten quadcopters in a leader-follower tree soft-land on a moving, oscillating deck.
 
-    ## Description
-    The system of "Navigation system for landing a swarm of autonomous drones on a movable
-    surface": each drone is the nonlinear quadcopter of eqs. (1)-(4) (Table I) under its own
-    discrete LQR-I controller; the leader tracks its slot on the deck and descends after
-    15 s through the filter Gzr, each follower tracks its parent's measured position plus
-    its Table II offset. The deck moves at (0.5, 0.5, 0) m/s and heaves (``paper``), or
-    heaves, rolls and pitches in a rougher sea (``rough_sea``). Agents act on top of (or
-    instead of) the LQR-I, at the 100 Hz control rate.
+        ## Description
+        The system of "Navigation system for landing a swarm of autonomous drones on a movable
+        surface": each drone is the nonlinear quadcopter of eqs. (1)-(4) (Table I) under its own
+        discrete LQR-I controller; the leader tracks its slot on the deck and descends after
+        15 s through the filter Gzr, each follower tracks its parent's measured position plus
+        its Table II offset. The deck moves at (0.5, 0.5, 0) m/s and heaves (``paper``), or
+        heaves, rolls and pitches in a rougher sea (``rough_sea``). Agents act on top of (or
+        instead of) the LQR-I, at the 100 Hz control rate.
 
-    ## Agents
-    ``drone_0`` is the leader L, ``drone_i`` the follower f_i (i = 1 ... 9). Tree:
-    L -> f1, f2; f1 -> f3, f4, f5; f2 -> f6, f7; f4 -> f8; f6 -> f9.
+        ## Agents
+        ``drone_0`` is the leader L, ``drone_i`` the follower f_i (i = 1 ... 9). Tree:
+        L -> f1, f2; f1 -> f3, f4, f5; f2 -> f6, f7; f4 -> f8; f6 -> f9.
 
-    ## Action Space
-    ``Box(-1, 1, (4,), float32)`` for every drone; finite out-of-range values are clipped,
-    non-finite ones rejected. ``action_mode`` chooses the meaning (scales in
-    :class:`~swarm_env.rl.actions.ActionConfig`):
+        ## Action Space
+        ``Box(-1, 1, (4,), float32)`` for every drone; finite out-of-range values are clipped,
+        non-finite ones rejected. ``action_mode`` chooses the meaning (scales in
+        :class:`~swarm_env.rl.actions.ActionConfig`):
 
-    * ``"residual"`` (default): added to the LQR-I command (T, Mx, My, Mz), full scale
-      (1.962 N, 0.02 N m, 0.02 N m, 0.01 N m);
-    * ``"setpoint"``: offsets (dx, dy, dz, dpsi) on the reference the LQR-I tracks, full scale
-      (5 m, 5 m, 2 m, 0.5 rad);
-    * ``"direct"``: T = (a0 + 1) / 2 * T_max (T_max the thrust limit, or 2 m g), torques
-      a[1:] * (0.05, 0.05, 0.02) N m, no LQR-I.
+        * ``"residual"`` (default): added to the LQR-I command (T, Mx, My, Mz), full scale
+          (1.962 N, 0.02 N m, 0.02 N m, 0.01 N m);
+        * ``"setpoint"``: offsets (dx, dy, dz, dpsi) on the reference the LQR-I tracks, full scale
+          (5 m, 5 m, 2 m, 0.5 rad);
+        * ``"direct"``: T = (a0 + 1) / 2 * T_max (T_max the thrust limit, or 2 m g), torques
+          a[1:] * (0.05, 0.05, 0.02) N m, no LQR-I.
 
-    In both residual modes a zero action reproduces the LQR-I baseline exactly.
-    ``baseline="paper"`` (eq. 13, absolute-state feedback) or ``"tracking"`` picks the law.
+        In both residual modes a zero action reproduces the LQR-I baseline exactly.
+        ``baseline="paper"`` (eq. 13, absolute-state feedback) or ``"tracking"`` picks the law.
 
-    ## Observation Space
-    ``Box(-10, 10, (37,), float32)`` for every drone: each quantity divided by its scale,
-    clipped to [-10, 10], non-finite values replaced by 0.
+        ## Observation Space
+        ``Box(-10, 10, (37,), float32)`` for every drone: each quantity divided by its scale,
+        clipped to [-10, 10], non-finite values replaced by 0.
 
-    | index | name | scale | quantity |
-    |---|---|---|---|
-{table}
+        | index | name | scale | quantity |
+        |---|---|---|---|
+    {table}
 
-    ``state()`` is the global state: all drones' twelve states (eq. 5 order, scaled as
-    indices 0-8 above and positions / 50 m), each drone's status (0 flying, 1 landed,
-    2 failed), the deck pose and the time / max_time; ``state_space`` is its Box.
+        ``state()`` is the global state: all drones' twelve states (eq. 5 order, scaled as
+        indices 0-8 above and positions / 50 m), each drone's status (0 flying, 1 landed,
+        2 failed), the deck pose and the time / max_time; ``state_space`` is its Box.
 
-    ## Rewards
-    Per drone and per step while it flies, the sum of the weighted terms of
-    :class:`~swarm_env.rl.rewards.RewardConfig`, each also in
-    ``infos[agent]["reward_terms"]``: ``approach`` (horizontal distance to the slot),
-    ``impact_energy`` and ``landing_error`` (at touchdown), ``success`` (safe touchdown:
-    normal speed <= 1 m/s, tilt <= 20 deg), ``failure`` and ``control_effort``.
+        ## Rewards
+        Per drone and per step while it flies, the sum of the weighted terms of
+        :class:`~swarm_env.rl.rewards.RewardConfig`, each also in
+        ``infos[agent]["reward_terms"]``: ``approach`` (horizontal distance to the slot),
+        ``impact_energy`` and ``landing_error`` (at touchdown), ``success`` (safe touchdown:
+        normal speed <= 1 m/s, tilt <= 20 deg), ``failure`` and ``control_effort``.
 
-    ## Starting State
-    Table II: all drones at z = 10 m, 7 m apart in x, at rest and level; the deck at the
-    origin. ``reset(seed=...)`` draws the scenario's randomisation from the seed: initial
-    position, velocity and attitude perturbations, deck phases and the sea state's
-    amplitude factor (``rough_sea``); ``paper`` has none and is exact.
+        ## Starting State
+        Table II: all drones at z = 10 m, 7 m apart in x, at rest and level; the deck at the
+        origin. ``reset(seed=...)`` draws the scenario's randomisation from the seed: initial
+        position, velocity and attitude perturbations, deck phases and the sea state's
+        amplitude factor (``rough_sea``); ``paper`` has none and is exact.
 
-    ## Episode End
-    A drone terminates when it touches down on the deck or fails; it then leaves
-    ``agents``, and its ``infos`` of that step carry its landing metrics under the names of
-    ``metrics.json`` (``landed``, ``touchdown_time_s``, ``landing_error_m``,
-    ``normal_speed_mps``, ``tangential_speed_mps``, ``impact_energy_j``,
-    ``touchdown_deck_xy``, ``tilt_deg``, ``failure``). Failure reasons: ``water``,
-    ``collision``, ``tilt_limit``, ``out_of_arena``, ``non_finite_state``. All remaining
-    drones are truncated after exactly ``max_cycles`` steps, with
-    ``infos[agent]["TimeLimit.truncated"] = True``.
+        ## Episode End
+        A drone terminates when it touches down on the deck or fails; it then leaves
+        ``agents``, and its ``infos`` of that step carry its landing metrics under the names of
+        ``metrics.json`` (``landed``, ``touchdown_time_s``, ``landing_error_m``,
+        ``normal_speed_mps``, ``tangential_speed_mps``, ``impact_energy_j``,
+        ``touchdown_deck_xy``, ``tilt_deg``, ``failure``). Failure reasons: ``water``,
+        ``collision``, ``tilt_limit``, ``out_of_arena``, ``non_finite_state``. All remaining
+        drones are truncated after exactly ``max_cycles`` steps, with
+        ``infos[agent]["TimeLimit.truncated"] = True``.
 
-    ## Arguments
-    ``parallel_env(scenario="paper", action_mode="residual", baseline="paper",
-    render_mode=None, max_cycles=None, rewards=None, actions=None)``: ``scenario`` a preset
-    name or :class:`~swarm_env.swarm.scenario.ScenarioConfig`; ``max_cycles`` defaults to
-    the scenario's ``max_time / control_period`` (9000 for ``paper``); ``rewards`` a
-    :class:`~swarm_env.rl.rewards.RewardConfig`; ``actions`` an
-    :class:`~swarm_env.rl.actions.ActionConfig`. Unknown keywords raise ``TypeError``.
+        ## Arguments
+        ``parallel_env(scenario="paper", action_mode="residual", baseline="paper",
+        render_mode=None, max_cycles=None, rewards=None, actions=None)``: ``scenario`` a preset
+        name or :class:`~swarm_env.swarm.scenario.ScenarioConfig`; ``max_cycles`` defaults to
+        the scenario's ``max_time / control_period`` (9000 for ``paper``); ``rewards`` a
+        :class:`~swarm_env.rl.rewards.RewardConfig`; ``actions`` an
+        :class:`~swarm_env.rl.actions.ActionConfig`. Unknown keywords raise ``TypeError``.
 
-    ## Version History
-    * v0: initial release.
+        ## Version History
+        * v0: initial release.
     """
 
-    metadata = {"name": "ship_landing_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "ship_landing_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
 
     def __init__(
         self,
@@ -123,7 +131,9 @@ class SwarmLandingEnv(ParallelEnv):
         if render_mode is not None:
             v.one_of("render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
-        self._task = LandingTask(scenario, 1, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions)
+        self._task = LandingTask(
+            scenario, 1, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions
+        )
         self.scenario = self._task.scenario
         self.max_cycles = self.scenario.max_steps if max_cycles is None else v.positive_int("max_cycles", max_cycles)
         self.possible_agents = list(self._task.sim.agents)
@@ -141,12 +151,12 @@ class SwarmLandingEnv(ParallelEnv):
         self._renderer: Any = None
 
     # ------------------------------------------------------------------ spaces
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as PettingZoo asks
+    @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo asks
     def observation_space(self, agent: str) -> gymnasium.spaces.Box:
         """The observation space (the same object for every drone)."""
         return self._obs_space
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
+    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> gymnasium.spaces.Box:
         """The action space (the same object for every drone)."""
         return self._act_space
@@ -193,7 +203,10 @@ class SwarmLandingEnv(ParallelEnv):
             ended = st != FLYING
             terminations[a] = ended
             truncations[a] = truncate and not ended
-            info = {"status": _STATUS_NAMES[st], "reward_terms": dict(zip(REWARD_TERMS, terms_l[i], strict=True))}
+            info: dict[str, Any] = {
+                "status": _STATUS_NAMES[st],
+                "reward_terms": dict(zip(REWARD_TERMS, terms_l[i], strict=True)),
+            }
             if ended or truncate:
                 info.update(self._metrics(i))
             if truncations[a]:

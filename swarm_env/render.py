@@ -19,7 +19,9 @@ class SwarmRenderer:
         human: open an interactive window instead of drawing off-screen.
     """
 
-    def __init__(self, scenario: ScenarioConfig, *, human: bool = False, size: tuple[float, float] = (8.0, 5.0)) -> None:
+    def __init__(
+        self, scenario: ScenarioConfig, *, human: bool = False, size: tuple[float, float] = (8.0, 5.0)
+    ) -> None:
         import matplotlib
 
         if not human:
@@ -40,7 +42,9 @@ class SwarmRenderer:
         self.extent = scenario.deck.extent
         self.labels = ["L"] + [f"f{i}" for i in range(1, scenario.formation.n_drones)]
 
-    def draw(self, state: np.ndarray, status: np.ndarray, deck: np.ndarray, slots: np.ndarray, time: float) -> np.ndarray:
+    def draw(
+        self, state: np.ndarray, status: np.ndarray, deck: np.ndarray, slots: np.ndarray, time: float
+    ) -> np.ndarray:
         """Draw one frame and return it as uint8 (H, W, 3).
 
         Args:
@@ -76,7 +80,7 @@ class SwarmRenderer:
         self.fig.canvas.draw()
         if self.human:
             self._plt.pause(0.001)
-        rgba = np.asarray(self.fig.canvas.buffer_rgba())
+        rgba = np.asarray(self.fig.canvas.buffer_rgba())  # type: ignore[attr-defined]  # an Agg canvas
         return np.ascontiguousarray(rgba[..., :3], dtype=np.uint8)
 
     def close(self) -> None:

@@ -27,10 +27,12 @@ from swarm_env.errors import ConfigError
 
 __all__ = [
     "DECK_POSE_NAMES",
+    "N_POSE",
     "DeckConfig",
     "Sinusoid",
     "deck_kinematics_into",
     "deck_point",
+    "deck_points",
     "deck_pose",
     "surface_at",
     "surface_below",
@@ -99,9 +101,7 @@ class DeckConfig:
         v.float_array("velocity", self.velocity, (3,))
         ext = v.float_array("extent", self.extent, (4,))
         if not (ext[0] < ext[1] and ext[2] < ext[3]):
-            raise ConfigError(
-                f"extent: expected x_min < x_max and y_min < y_max, got {tuple(self.extent)}"
-            )
+            raise ConfigError(f"extent: expected x_min < x_max and y_min < y_max, got {tuple(self.extent)}")
         v.finite("water_level", self.water_level)
         for name in ("heave", "roll", "pitch"):
             terms = getattr(self, name)
@@ -147,7 +147,9 @@ class DeckConfig:
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def deck_kinematics_into(t: float, p0: np.ndarray, vel: np.ndarray, waves: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+def deck_kinematics_into(
+    t: float, p0: np.ndarray, vel: np.ndarray, waves: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
     """Write the deck pose at time ``t`` into ``out`` (14,), ordered as :data:`DECK_POSE_NAMES`.
 
     Args:
@@ -241,9 +243,17 @@ def surface_below(
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _deck_pose_rows(t: np.ndarray, p0: np.ndarray, vel: np.ndarray, waves: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+def _deck_pose_rows(
+    t: np.ndarray, p0: np.ndarray, vel: np.ndarray, waves: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
     for r in range(t.shape[0]):
         deck_kinematics_into(t[r], p0, vel, waves, out[r])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _deck_point_rows(poses: np.ndarray, dxy: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for r in range(dxy.shape[0]):
+        out[r, 0], out[r, 1], out[r, 2] = deck_point(poses[r], dxy[r, 0], dxy[r, 1])
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -278,6 +288,35 @@ def deck_pose(config: DeckConfig, t: np.ndarray | float, *, waves: np.ndarray | 
     return out.reshape(*t_arr.shape, N_POSE)
 
 
+def _broadcast_rows(pose: np.ndarray, xy: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    pose = np.asarray(pose, dtype=np.float64)
+    xy = np.asarray(xy, dtype=np.float64)
+    if pose.shape[-1:] != (N_POSE,):
+        raise ValueError(f"pose: expected shape (..., {N_POSE}), got {pose.shape}")
+    if xy.shape[-1:] != (2,):
+        raise ValueError(f"{name}: expected shape (..., 2), got {xy.shape}")
+    lead = np.broadcast_shapes(pose.shape[:-1], xy.shape[:-1])
+    p = np.ascontiguousarray(np.broadcast_to(pose, (*lead, N_POSE))).reshape(-1, N_POSE)
+    q = np.ascontiguousarray(np.broadcast_to(xy, (*lead, 2))).reshape(-1, 2)
+    return p, q, lead
+
+
+def deck_points(pose: np.ndarray, deck_xy: np.ndarray) -> np.ndarray:
+    """World positions of deck-surface points given in deck coordinates (:func:`deck_point`, mapped).
+
+    Args:
+        pose: deck poses (..., 14), broadcastable against ``deck_xy``'s leading shape.
+        deck_xy: deck coordinates (..., 2), m.
+
+    Returns:
+        World positions (..., 3), m.
+    """
+    p, q, lead = _broadcast_rows(pose, deck_xy, "deck_xy")
+    out = np.empty((q.shape[0], 3))
+    _deck_point_rows(p, q, out)
+    return out.reshape(*lead, 3)
+
+
 def surface_at(pose: np.ndarray, xy: np.ndarray) -> dict[str, np.ndarray]:
     """The deck surface below world points.
 
@@ -290,11 +329,7 @@ def surface_at(pose: np.ndarray, xy: np.ndarray) -> dict[str, np.ndarray]:
         surface height (m), deck coordinates of the point (m), the surface velocity there
         (m/s) and the deck's unit normal.
     """
-    xy = np.asarray(xy, dtype=np.float64)
-    pose = np.asarray(pose, dtype=np.float64)
-    lead = np.broadcast_shapes(pose.shape[:-1], xy.shape[:-1])
-    p = np.ascontiguousarray(np.broadcast_to(pose, (*lead, N_POSE))).reshape(-1, N_POSE)
-    q = np.ascontiguousarray(np.broadcast_to(xy, (*lead, 2))).reshape(-1, 2)
+    p, q, lead = _broadcast_rows(pose, xy, "xy")
     out = np.empty((q.shape[0], 9))
     _surface_rows(p, q, out)
     out = out.reshape(*lead, 9)

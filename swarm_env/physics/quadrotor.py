@@ -38,6 +38,8 @@ STATE_NAMES = ("vx", "vy", "vz", "wx", "wy", "wz", "theta", "phi", "psi", "x", "
 CONTROL_NAMES = ("T", "Mx", "My", "Mz")
 N_STATES = 12
 N_CONTROLS = 4
+#: A state, input or constants vector as the compiled kernels pass it: a tuple of floats.
+Vec = tuple[float, ...]
 
 
 # Compiled per-drone model. A state is a 12-tuple, an input a 4-tuple, the constants the
@@ -45,7 +47,7 @@ N_CONTROLS = 4
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def derivative(s, u, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def derivative(s: Vec, u: Vec, c: Vec) -> Vec:  # pragma: no cover - compiled
     """ds/dt of one drone, eqs. (1)-(4).
 
     Args:
@@ -83,7 +85,7 @@ def derivative(s, u, c):  # type: ignore[no-untyped-def]  # pragma: no cover - c
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _axpy(s, k, f):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def _axpy(s: Vec, k: Vec, f: float) -> Vec:  # pragma: no cover - compiled
     return (
         s[0] + f * k[0], s[1] + f * k[1], s[2] + f * k[2], s[3] + f * k[3],
         s[4] + f * k[4], s[5] + f * k[5], s[6] + f * k[6], s[7] + f * k[7],
@@ -92,7 +94,7 @@ def _axpy(s, k, f):  # type: ignore[no-untyped-def]  # pragma: no cover - compil
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def rk4(s, u, h, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def rk4(s: Vec, u: Vec, h: float, c: Vec) -> Vec:  # pragma: no cover - compiled
     """One classical RK4 step of ``h`` seconds with the input held (zero-order hold).
 
     Args:
@@ -112,20 +114,33 @@ def rk4(s, u, h, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compi
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def load_state(a, r):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def load_state(a: np.ndarray, r: int) -> Vec:  # pragma: no cover - compiled
     """Row ``r`` of a (rows, 12) array as a 12-tuple."""
-    return (a[r, 0], a[r, 1], a[r, 2], a[r, 3], a[r, 4], a[r, 5], a[r, 6], a[r, 7], a[r, 8], a[r, 9], a[r, 10], a[r, 11])
+    return (
+        a[r, 0],
+        a[r, 1],
+        a[r, 2],
+        a[r, 3],
+        a[r, 4],
+        a[r, 5],
+        a[r, 6],
+        a[r, 7],
+        a[r, 8],
+        a[r, 9],
+        a[r, 10],
+        a[r, 11],
+    )
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def store_state(a, r, s):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def store_state(a: np.ndarray, r: int, s: Vec) -> None:  # pragma: no cover - compiled
     """Write the 12-tuple ``s`` into row ``r`` of a (rows, 12) array."""
     for k in range(12):
         a[r, k] = s[k]
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def body_to_inertial(s):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def body_to_inertial(s: Vec | np.ndarray) -> Vec:  # pragma: no cover - compiled
     """The matrix M of eq. (3), row-major, mapping body velocities to inertial (z up) ones.
 
     M is orthogonal (a rotation followed by the flip of z), so its inverse is its transpose.
@@ -141,14 +156,18 @@ def body_to_inertial(s):  # type: ignore[no-untyped-def]  # pragma: no cover - c
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _dynamics_rows(states: np.ndarray, controls: np.ndarray, out: np.ndarray, c: tuple) -> None:  # pragma: no cover - compiled
+def _dynamics_rows(
+    states: np.ndarray, controls: np.ndarray, out: np.ndarray, c: tuple
+) -> None:  # pragma: no cover - compiled
     for r in range(states.shape[0]):
         u = (controls[r, 0], controls[r, 1], controls[r, 2], controls[r, 3])
         store_state(out, r, derivative(load_state(states, r), u, c))
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _rk4_rows(states: np.ndarray, controls: np.ndarray, dt: float, substeps: int, c: tuple) -> None:  # pragma: no cover - compiled
+def _rk4_rows(
+    states: np.ndarray, controls: np.ndarray, dt: float, substeps: int, c: tuple
+) -> None:  # pragma: no cover - compiled
     h = dt / substeps
     for r in range(states.shape[0]):
         u = (controls[r, 0], controls[r, 1], controls[r, 2], controls[r, 3])
@@ -169,7 +188,8 @@ def _rows(state: np.ndarray, control: np.ndarray) -> tuple[np.ndarray, np.ndarra
         lead = np.broadcast_shapes(state.shape[:-1], control.shape[:-1])
     except ValueError:
         raise ValueError(
-            f"state and control: expected broadcastable leading shapes, got state {state.shape} and control {control.shape}"
+            "state and control: expected broadcastable leading shapes, "
+            f"got state {state.shape} and control {control.shape}"
         ) from None
     s = np.ascontiguousarray(np.broadcast_to(state, (*lead, N_STATES))).reshape(-1, N_STATES)
     u = np.ascontiguousarray(np.broadcast_to(control, (*lead, N_CONTROLS))).reshape(-1, N_CONTROLS)
@@ -193,9 +213,7 @@ def dynamics(state: np.ndarray, control: np.ndarray, *, params: QuadParams) -> n
     return out.reshape(*lead, N_STATES)
 
 
-def rk4_step(
-    state: np.ndarray, control: np.ndarray, dt: float, *, params: QuadParams, substeps: int = 1
-) -> np.ndarray:
+def rk4_step(state: np.ndarray, control: np.ndarray, dt: float, *, params: QuadParams, substeps: int = 1) -> np.ndarray:
     """The state after ``dt`` seconds of RK4 integration with the input held (zero-order hold).
 
     Args:

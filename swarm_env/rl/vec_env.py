@@ -67,7 +67,9 @@ class SwarmVecEnv(VecEnv):
         seed: int | None = None,
         action_repeat: int = 1,
     ) -> None:
-        self.task = LandingTask(scenario, n_worlds, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions)
+        self.task = LandingTask(
+            scenario, n_worlds, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions
+        )
         self.n_worlds, self.n_drones = self.task.n_worlds, self.task.n_drones
         self.max_steps = self.task.scenario.max_steps if max_steps is None else int(max_steps)
         if self.max_steps < 1:
@@ -171,7 +173,9 @@ class SwarmVecEnv(VecEnv):
         """Set an attribute of the shared task."""
         setattr(self.task, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
         """Call a method of the shared task once per selected slot."""
         return [getattr(self.task, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
 

@@ -101,7 +101,7 @@ class FormationConfig:
             if not isinstance(p, int) or not 0 <= p < n or p == i:
                 raise ConfigError(f"parents[{i}]: expected another drone's index in [0, {n - 1}], got {p!r}")
         object.__setattr__(self, "n_drones", n)
-        self.levels  # raises on cycles
+        _ = self.levels  # raises on cycles
         v.float_array("initial_positions", self.initial_positions, (n, 3))
         v.float_array("offsets", self.offsets, (n, 3))
         v.float_array("leader_slot", self.leader_slot, (2,))

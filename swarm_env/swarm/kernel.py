@@ -35,7 +35,9 @@ C_SAFE, C_COS_TILT, C_ARENA, C_CEILING, C_WATER = 0, 1, 2, 3, 4
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def formation_reference(sw, i, parents, offsets, lx, ly, zf):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def formation_reference(
+    sw: np.ndarray, i: int, parents: np.ndarray, offsets: np.ndarray, lx: float, ly: float, zf: float
+) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """Position reference of drone ``i`` of one world (paper section 3).
 
     The leader tracks its slot on the deck, ``(lx, ly)`` in world axes, at the filtered

@@ -136,7 +136,7 @@ class ScenarioConfig:
     @property
     def max_steps(self) -> int:
         """Control steps in an episode before truncation."""
-        return int(math.ceil(self.max_time / self.control_period - 1e-9))
+        return math.ceil(self.max_time / self.control_period - 1e-9)
 
     def replace(self, **changes: Any) -> ScenarioConfig:
         """A copy with fields replaced; unknown fields raise ``TypeError``."""

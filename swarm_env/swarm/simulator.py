@@ -206,7 +206,9 @@ class SwarmSimulator:
 
     def _refresh_deck(self, idx: np.ndarray) -> None:
         for w in idx:
-            deck_kinematics_into(self.step_count[w] * self.dt, self._deck_p0[w], self._deck_vel, self._waves[w], self.deck[w])
+            deck_kinematics_into(
+                self.step_count[w] * self.dt, self._deck_p0[w], self._deck_vel, self._waves[w], self.deck[w]
+            )
 
     # ------------------------------------------------------------------- step
     def step(
@@ -276,10 +278,8 @@ class SwarmSimulator:
             td = self.touchdown[world, i]
             landed = bool(self.status[world, i] == LANDED)
             parent = int(self._parents[i])
-
-            def val(col: int) -> float | None:
-                return float(td[col]) if landed else None
-
+            rec: list[float | None] = [float(x) for x in td] if landed else [None] * kernel.N_TD
+            deck_xy = (float(td[kernel.TD_DECK_X]), float(td[kernel.TD_DECK_Y])) if landed else None
             out.append(
                 DroneOutcome(
                     id=name,
@@ -287,13 +287,13 @@ class SwarmSimulator:
                     parent=None if parent < 0 else self.agents[parent],
                     level=int(self.levels[i]),
                     landed=landed,
-                    touchdown_time_s=val(kernel.TD_TIME),
-                    landing_error_m=val(kernel.TD_ERROR),
-                    normal_speed_mps=val(kernel.TD_NORMAL),
-                    tangential_speed_mps=val(kernel.TD_TANGENTIAL),
-                    impact_energy_j=val(kernel.TD_ENERGY),
-                    touchdown_deck_xy=(float(td[kernel.TD_DECK_X]), float(td[kernel.TD_DECK_Y])) if landed else None,
-                    tilt_deg=val(kernel.TD_TILT),
+                    touchdown_time_s=rec[kernel.TD_TIME],
+                    landing_error_m=rec[kernel.TD_ERROR],
+                    normal_speed_mps=rec[kernel.TD_NORMAL],
+                    tangential_speed_mps=rec[kernel.TD_TANGENTIAL],
+                    impact_energy_j=rec[kernel.TD_ENERGY],
+                    touchdown_deck_xy=deck_xy,
+                    tilt_deg=rec[kernel.TD_TILT],
                     failure=self.failure_reason(world, i),
                 )
             )
@@ -307,4 +307,3 @@ class SwarmSimulator:
         if self.status[world, drone] == FLYING and self.truncated[world]:
             return "timeout"
         return None
-

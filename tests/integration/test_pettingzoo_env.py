@@ -138,7 +138,7 @@ def test_paper_episode_ends_with_metrics():
     env.reset(seed=0)
     ended = {}
     while env.agents:
-        obs, rew, term, trunc, infos = env.step(_zero_actions(env))
+        obs, rew, term, _trunc, infos = env.step(_zero_actions(env))
         for a in term:
             assert np.all(np.isfinite(obs[a])) and np.isfinite(rew[a])
             assert set(infos[a]["reward_terms"]) == {
@@ -161,8 +161,8 @@ def test_paper_episode_ends_with_metrics():
 def test_truncation_at_exactly_max_cycles():
     env = swarm_env.parallel_env(max_cycles=37)
     env.reset(seed=0)
-    for k in range(37):
-        obs, rew, term, trunc, infos = env.step(_zero_actions(env))
+    for _k in range(37):
+        _obs, _rew, term, trunc, infos = env.step(_zero_actions(env))
     assert all(trunc.values()) and not any(term.values())
     assert all(infos[a]["TimeLimit.truncated"] for a in trunc)
     assert all(infos[a]["failure"] == "timeout" for a in trunc)
@@ -211,7 +211,7 @@ def test_non_finite_state_fails_the_drone_not_the_env():
     env = swarm_env.parallel_env(action_mode="direct")
     env.reset(seed=0)
     env._task.sim.state[0, 4, 3:6] = 1e308  # rates whose products overflow to inf within the step
-    obs, rew, term, trunc, infos = env.step(_zero_actions(env))
+    obs, rew, term, _trunc, infos = env.step(_zero_actions(env))
     assert all(np.all(np.isfinite(o)) for o in obs.values())
     assert all(np.isfinite(r) for r in rew.values())
     assert term["drone_4"] and infos["drone_4"]["failure"] == "non_finite_state"

@@ -81,7 +81,8 @@ class SwarmLandingEnv(ParallelEnv):
         :class:`~swarm_env.rl.rewards.RewardConfig`, each also in
         ``infos[agent]["reward_terms"]``: ``approach`` (horizontal distance to the slot),
         ``impact_energy`` and ``landing_error`` (at touchdown), ``success`` (safe touchdown:
-        normal speed <= 1 m/s, tilt <= 20 deg), ``failure`` and ``control_effort``.
+        normal speed <= 1 m/s, tilt <= 20 deg), ``failure`` (also for a drone still flying at
+    truncation) and ``control_effort``.
 
         ## Starting State
         Table II: all drones at z = 10 m, 7 m apart in x, at rest and level; the deck at the
@@ -187,10 +188,10 @@ class SwarmLandingEnv(ParallelEnv):
             raise RuntimeError("step() called after the episode ended (no live agents): call reset()")
         self._actions[0] = self._parse_actions(actions)
         task = self._task
-        obs, reward, terms, _ = task.step(self._actions)
+        truncate = self._cycles + 1 >= self.max_cycles
+        obs, reward, terms, _ = task.step(self._actions, truncating=np.array([truncate]))
         self._cycles += 1
         status = task.sim.status[0]
-        truncate = self._cycles >= self.max_cycles
         live = self.agents
         observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
         reward_l = reward[0].tolist()

@@ -37,7 +37,9 @@ class RewardConfig:
         landing_error: at touchdown, ``-landing_error * e`` with e the distance to the slot, m.
         success: at a safe touchdown (normal speed <= ``safe_normal_speed``, tilt <=
             ``safe_tilt_deg``), ``+success``.
-        failure: on failure (water, collision, tilt, arena, non-finite state), ``-failure``.
+        failure: on failure (water, collision, tilt, arena, non-finite state), and for a drone
+            still flying when its episode is truncated (a timeout: no landing is not a way
+            out of the landing-error penalty), ``-failure``.
         control_effort: per step, ``-control_effort * mean(a^2)`` of the normalised action
             (zero for a zero residual).
         safe_normal_speed: m/s.
@@ -72,7 +74,7 @@ class RewardConfig:
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _rewards_into(
     reward: np.ndarray, terms: np.ndarray, flying_before: np.ndarray, status: np.ndarray,
-    touchdown: np.ndarray, slot_distance: np.ndarray, action: np.ndarray, wt: np.ndarray,
+    touchdown: np.ndarray, slot_distance: np.ndarray, action: np.ndarray, truncating: np.ndarray, wt: np.ndarray,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     n_worlds, n_drones = status.shape
     for w in range(n_worlds):
@@ -89,7 +91,7 @@ def _rewards_into(
                 t2 = -wt[4] * touchdown[w, i, kernel.TD_ERROR]
                 if touchdown[w, i, kernel.TD_NORMAL] <= wt[8] and touchdown[w, i, kernel.TD_TILT] <= wt[9]:
                     t3 = wt[5]
-            elif status[w, i] == kernel.FAILED:
+            elif status[w, i] == kernel.FAILED or truncating[w]:
                 t4 = -wt[6]
             a2 = 0.0
             for c in range(4):
@@ -112,6 +114,7 @@ def landing_rewards(
     touchdown: np.ndarray,
     horizontal_slot_distance: np.ndarray,
     action: np.ndarray,
+    truncating: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rewards of one control step.
 
@@ -122,6 +125,8 @@ def landing_rewards(
         touchdown: (W, N, 8) touchdown records (NaN until touchdown).
         horizontal_slot_distance: (W, N) horizontal distance to the slot after the step, m.
         action: (W, N, 4) float32 normalised actions of the step.
+        truncating: (W,) bool, worlds whose episode is truncated after this step (their
+            drones still flying get the failure penalty); default none.
 
     Returns:
         ``(reward, terms)``: (W, N) float32 and (W, N, N_TERMS) float32, zero for drones
@@ -131,6 +136,8 @@ def landing_rewards(
     terms = np.empty((*status.shape, N_TERMS), dtype=np.float32)
     _rewards_into(
         reward, terms, flying_before, status, touchdown, horizontal_slot_distance,
-        np.asarray(action, dtype=np.float32), config.weights,
+        np.asarray(action, dtype=np.float32),
+        np.zeros(status.shape[0], dtype=bool) if truncating is None else np.asarray(truncating, dtype=bool),
+        config.weights,
     )  # fmt: skip
     return reward, terms

@@ -79,7 +79,7 @@ class LandingTask:
         return self.observe()
 
     def step(
-        self, action: np.ndarray, active: np.ndarray | None = None
+        self, action: np.ndarray, active: np.ndarray | None = None, truncating: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance one control step.
 
@@ -87,6 +87,8 @@ class LandingTask:
             action: (W, N, 4) normalised actions; values are clipped to [-1, 1] (non-finite
                 values must be rejected by the caller).
             active: (W,) bool, worlds to advance; default all.
+            truncating: (W,) bool, worlds whose episode ends by truncation after this step
+                (drones still flying there get the failure penalty).
 
         Returns:
             ``(obs, reward, terms, flying_before)``: observations (W, N, OBS_DIM) float32,
@@ -108,5 +110,6 @@ class LandingTask:
             touchdown=self.sim.touchdown,
             horizontal_slot_distance=self.slot_distance,
             action=a,
+            truncating=truncating,
         )
         return obs, reward, terms, flying_before

@@ -132,10 +132,11 @@ class SwarmVecEnv(VecEnv):
         truncated_world = np.zeros(self.n_worlds, dtype=bool)
         for _ in range(self.action_repeat):
             live = ~truncated_world & ~np.all(self._ended, axis=1)
-            obs, reward, _, _ = task.step(self._actions, active=live)
+            last = live & (sim.step_count + 1 >= self.max_steps)
+            obs, reward, _, _ = task.step(self._actions, active=live, truncating=last)
             total += reward
             self._ended |= sim.status != FLYING
-            truncated_world |= live & (sim.step_count >= self.max_steps)
+            truncated_world |= last
         terminated = (sim.status != FLYING) & ~idle
         truncated = truncated_world[:, None] & (sim.status == FLYING) & ~idle
         done = terminated | truncated

@@ -166,6 +166,8 @@ def test_truncation_at_exactly_max_cycles():
     assert all(trunc.values()) and not any(term.values())
     assert all(infos[a]["TimeLimit.truncated"] for a in trunc)
     assert all(infos[a]["failure"] == "timeout" for a in trunc)
+    # not landing is penalised like a failure, so it is no way out of the landing-error penalty
+    assert all(infos[a]["reward_terms"]["failure"] == -10.0 for a in trunc)
     assert env.agents == []
     with pytest.raises(RuntimeError, match="episode ended"):
         env.step({})

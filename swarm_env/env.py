@@ -164,15 +164,25 @@ class SwarmLandingEnv(ParallelEnv):
 
     # -------------------------------------------------------------------- core
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
-        """Start an episode; ``seed`` fixes the episode's randomisation. ``options`` is accepted
-        for API compatibility and has no keys yet."""
+        """Start an episode.
+
+        ``reset(seed=k)`` plays the episode of world seed k (the same as
+        ``SwarmSimulator(..., seed=k)`` and evaluation episode seeds); later ``reset()`` calls
+        without a seed play episodes seeded from ``(k, episode number)``. ``options`` is
+        accepted for API compatibility and has no keys yet.
+        """
         if seed is not None:
-            self._seed = int(seed)
-        elif not hasattr(self, "_seed"):
-            self._seed = int(np.random.SeedSequence().generate_state(1)[0])
+            self._base_seed, self._episode = int(seed), 0
+            episode_seed = self._base_seed
         else:
-            self._seed += 1
-        obs = self._task.reset(seeds=np.array([self._seed]))
+            if not hasattr(self, "_base_seed"):
+                self._base_seed, self._episode = int(np.random.SeedSequence().generate_state(1)[0]), -1
+            # later episodes: a seed derived from (base seed, episode number), so that the
+            # episodes of envs seeded k and k + 1 do not overlap
+            self._episode += 1
+            episode_seed = int(np.random.SeedSequence([self._base_seed, self._episode]).generate_state(1)[0])
+        self.episode_seed = episode_seed
+        obs = self._task.reset(seeds=np.array([episode_seed]))
         self.agents = self.possible_agents[:]
         self._cycles = 0
         self._started = True

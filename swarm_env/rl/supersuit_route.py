@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
@@ -32,6 +32,9 @@ from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from swarm_env import _validate as v
 from swarm_env.env import parallel_env
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.vec_env import VecEnv
 
 __all__ = ["BlackDeath", "make_supersuit_vec_env"]
 
@@ -104,8 +107,10 @@ def _adapter_class() -> type:
     class SeededSB3VecEnvWrapper(SB3VecEnvWrapper):
         """``venv`` as an SB3 ``VecEnv``; ``seed(k)`` gives copy ``c`` the episode seed ``k + c`` at the next reset."""
 
-        _next_seed: int | None = None
-        agents_per_copy: int = 1
+        def __init__(self, venv: Any, agents_per_copy: int) -> None:
+            super().__init__(venv)
+            self.agents_per_copy = agents_per_copy
+            self._next_seed: int | None = None
 
         def seed(self, seed: int | None = None) -> list[int | None]:
             if seed is None:
@@ -127,7 +132,7 @@ def _adapter_class() -> type:
     return SeededSB3VecEnvWrapper
 
 
-def make_supersuit_vec_env(n_copies: int = 1, *, num_cpus: int = 0, **env_kwargs: Any) -> Any:
+def make_supersuit_vec_env(n_copies: int = 1, *, num_cpus: int = 0, **env_kwargs: Any) -> VecEnv:
     """``n_copies`` PettingZoo envs as one Stable-Baselines3 ``VecEnv`` through SuperSuit.
 
     The chain is :class:`BlackDeath` -> ``supersuit.pettingzoo_env_to_vec_env_v1`` ->
@@ -156,6 +161,4 @@ def make_supersuit_vec_env(n_copies: int = 1, *, num_cpus: int = 0, **env_kwargs
     env = parallel_env(**env_kwargs)
     markov = supersuit.pettingzoo_env_to_vec_env_v1(BlackDeath(env))
     copies = supersuit.concat_vec_envs_v1(markov, n_copies, num_cpus=int(num_cpus), base_class="gymnasium")
-    venv = _adapter_class()(copies)
-    venv.agents_per_copy = len(env.possible_agents)
-    return venv
+    return _adapter_class()(copies, len(env.possible_agents))

@@ -88,12 +88,16 @@ class SwarmVecEnv(VecEnv):
 
     # ------------------------------------------------------------------ seeding
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        """Seed the next reset: world ``w`` gets episode seed ``seed + w``."""
+        """Seed the next reset: world ``w`` gets episode seed ``seed + w``.
+
+        Returns:
+            The episode seed of each slot's world, one per slot.
+        """
         if seed is None:
             seed = int(np.random.SeedSequence().generate_state(1)[0])
         self._next_seed = int(seed)
         self._seeded = True
-        return [int(seed) + w for w in range(self.n_worlds)]
+        return [int(seed) + slot // self.n_drones for slot in range(self.num_envs)]
 
     def _take_seeds(self, count: int) -> np.ndarray:
         seeds = self._next_seed + np.arange(count, dtype=np.int64)
@@ -168,6 +172,8 @@ class SwarmVecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """The attribute of the task, repeated for each selected slot."""
+        if attr_name == "render_mode":  # SB3 asks for it; the vector env does not render
+            return [None for _ in self._get_indices(indices)]
         return [getattr(self.task, attr_name) for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:

@@ -1,0 +1,408 @@
+"""Tests of ``swarm-land eval``: policies, the batched evaluator, its summary, files and CLI."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from baselines import io as atomic_io
+from baselines.cli import main
+from baselines.evaluate import (
+    EVAL_FILES,
+    FAILURE_NAMES,
+    RECORD_FIELDS,
+    EvalResult,
+    Thresholds,
+    evaluate,
+    format_comparison,
+    wilson_interval,
+)
+from baselines.policies import LQRIPolicy, Policy, SB3Policy, pretrained_names, resolve_policy
+from baselines.reproduce import metrics_dict, run_reproduction
+from swarm_env.errors import ConfigError
+from swarm_env.rl.observations import OBS_DIM
+from swarm_env.rl.task import LandingTask
+from swarm_env.swarm.simulator import SwarmSimulator
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+ACTION_REPEAT = 50
+
+
+def _without_wall_time(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k != "wall_time_s"}
+
+
+def _run_cli(argv: list[str]) -> tuple[int, str]:
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        status = main(argv)
+    return status, buffer.getvalue()
+
+
+# ------------------------------------------------------------------ fixtures
+@pytest.fixture(scope="module")
+def rough_tracking() -> EvalResult:
+    return evaluate("lqri-tracking", "rough_sea", 6, 3, batch_size=6, workers=1)
+
+
+@pytest.fixture(scope="module")
+def rough_paper() -> EvalResult:
+    return evaluate("lqri-paper", "rough_sea", 3, 0)
+
+
+@pytest.fixture(scope="module")
+def paper_one() -> EvalResult:
+    return evaluate("lqri-paper", "paper", 1, 0)
+
+
+@pytest.fixture(scope="module")
+def tiny_model_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A PPO model trained for a moment on 2 worlds, saved with a VecNormalize and a config.json."""
+    torch = pytest.importorskip("torch")
+    sb3 = pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from swarm_env.rl.vec_env import SwarmVecEnv
+
+    torch.set_num_threads(1)
+    directory = tmp_path_factory.mktemp("tiny-ppo")
+    raw = SwarmVecEnv("paper", n_worlds=2, action_mode="residual", baseline="tracking", seed=0, action_repeat=5)
+    venv = VecNormalize(raw, norm_reward=False)
+    model = sb3.PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(64)
+    model.save(directory / "model.zip")
+    venv.save(str(directory / "vecnormalize.pkl"))
+    config = {
+        "algo": "ppo",
+        "scenario": "paper",
+        "action_mode": "residual",
+        "baseline": "tracking",
+        "action_repeat": ACTION_REPEAT,
+        "note": "extra keys are kept",
+    }
+    (directory / "config.json").write_text(json.dumps(config))
+    return directory
+
+
+# --------------------------------------------------------------- determinism
+def test_same_seed_gives_the_same_summary_and_records(rough_tracking: EvalResult) -> None:
+    again = evaluate("lqri-tracking", "rough_sea", 6, 3, batch_size=6, workers=1)
+    assert _without_wall_time(again.summary) == _without_wall_time(rough_tracking.summary)
+    assert again.records == rough_tracking.records
+    other = evaluate("lqri-tracking", "rough_sea", 6, 4, batch_size=6, workers=1)
+    assert _without_wall_time(other.summary) != _without_wall_time(rough_tracking.summary)
+
+
+def test_batch_size_and_threads_do_not_change_the_records(rough_tracking: EvalResult) -> None:
+    small = evaluate("lqri-tracking", "rough_sea", 6, 3, batch_size=3, workers=2)  # two batches, in threads
+    odd = evaluate("lqri-tracking", "rough_sea", 6, 3, batch_size=5, workers=1)  # batches of 5 and 1
+    assert small.records == rough_tracking.records
+    assert odd.records == rough_tracking.records
+    assert _without_wall_time(small.summary) == _without_wall_time(rough_tracking.summary)
+
+
+def test_episode_e_is_the_world_with_seed_k_plus_e(rough_tracking: EvalResult) -> None:
+    e = 4
+    sim = SwarmSimulator("rough_sea", 1, law="tracking", seed=3 + e)
+    sim.run()
+    rows = [r for r in rough_tracking.records if r.episode == e]
+    assert [r.seed for r in rows] == [3 + e] * 10
+    for i, (row, outcome) in enumerate(zip(rows, sim.outcomes(0), strict=True)):
+        assert row.drone == outcome.id == f"drone_{i}"
+        assert row.landed == outcome.landed
+        assert row.failure == (outcome.failure or "")
+        assert row.landing_error_m == outcome.landing_error_m
+        assert row.impact_energy_j == outcome.impact_energy_j
+
+
+# -------------------------------------------------- agreement with reproduce
+def test_summary_agrees_with_reproduce_per_drone(paper_one: EvalResult) -> None:
+    metrics = metrics_dict(run_reproduction("paper", "paper", seed=0))
+    assert len(paper_one.records) == len(metrics["drones"]) == 10
+    for rec, drone in zip(paper_one.records, metrics["drones"], strict=True):
+        assert rec.drone == drone["id"]
+        assert (rec.role, rec.level, rec.landed) == (drone["role"], drone["level"], drone["landed"])
+        assert rec.failure == (drone["failure"] or "")
+        for key in ("touchdown_time_s", "landing_error_m", "normal_speed_mps", "tangential_speed_mps"):
+            assert getattr(rec, key) == pytest.approx(drone[key], rel=1e-12, abs=1e-15), (rec.drone, key)
+        assert rec.impact_energy_j == pytest.approx(drone["impact_energy_j"], rel=1e-12, abs=1e-15)
+        assert rec.tilt_deg == pytest.approx(drone["tilt_deg"], rel=1e-12, abs=1e-12)
+        assert [rec.deck_x, rec.deck_y] == pytest.approx(drone["touchdown_deck_xy"], rel=1e-12)
+    s, swarm = paper_one.summary, metrics["swarm"]
+    assert s["landed_rate"] == swarm["landed"] / 10
+    assert s["landing_error_m"]["mean"] == pytest.approx(swarm["mean_landing_error_m"], rel=1e-12)
+    assert s["impact_energy_j"]["mean"] == pytest.approx(swarm["mean_impact_energy_j"], rel=1e-12)
+    assert s["normal_speed_mps"]["n"] == 10
+    errors = [d["landing_error_m"] for d in metrics["drones"]]
+    assert s["landing_error_m"]["p95"] == pytest.approx(np.percentile(errors, 95), rel=1e-12)
+    assert s["landing_error_m"]["std"] == pytest.approx(np.std(errors, ddof=1), rel=1e-12)
+    assert s["mean_episode_time_s"] == pytest.approx(metrics["duration_s"])
+
+
+def test_summary_has_the_required_keys(paper_one: EvalResult) -> None:
+    s = paper_one.summary
+    for key in ("policy", "scenario", "episodes", "seed", "safe_touchdown_rate", "on_slot_rate", "failures"):
+        assert key in s, key
+    assert (s["policy"], s["scenario"], s["episodes"], s["seed"], s["n_drone_episodes"]) == (
+        "lqri-paper",
+        "paper",
+        1,
+        0,
+        10,
+    )
+    for key in ("landing_error_m", "impact_energy_j", "normal_speed_mps", "touchdown_time_s"):
+        assert {"mean", "std", "p95", "mean_ci95", "n"} <= set(s[key]), key
+    for key in ("landed_rate", "safe_touchdown_rate", "on_slot_rate"):
+        lo, hi = s[f"{key}_ci95"]
+        assert 0.0 <= lo <= s[key] <= hi <= 1.0
+    assert set(s["failures"]) == set(FAILURE_NAMES)
+    assert s["thresholds"] == dataclasses.asdict(Thresholds())
+    assert s["wall_time_s"] > 0
+
+
+def test_thresholds_decide_safe_and_on_slot(paper_one: EvalResult) -> None:
+    # the paper law lands everything gently but far from the slots (about 11 m on average)
+    assert paper_one.summary["safe_touchdown_rate"] == 1.0
+    assert paper_one.summary["on_slot_rate"] == 0.0
+    strict = evaluate(
+        "lqri-paper", "paper", 1, 0, thresholds=Thresholds(safe_normal_speed_mps=0.01, on_slot_error_m=50)
+    )
+    assert strict.summary["safe_touchdown_rate"] == 0.0
+    assert strict.summary["on_slot_rate"] == 1.0
+    assert [r.landing_error_m for r in strict.records] == [r.landing_error_m for r in paper_one.records]
+    with pytest.raises(ConfigError, match="safe_tilt_deg"):
+        Thresholds(safe_tilt_deg=0.0)
+
+
+def test_tracking_law_lands_every_drone_on_the_paper_scenario() -> None:
+    result = evaluate("lqri-tracking", "paper", 2, 0)
+    assert result.summary["landed_rate"] == 1.0
+    assert all(r.landed and r.failure == "" for r in result.records)
+    assert sum(result.summary["failures"].values()) == 0
+
+
+def test_rough_sea_records_carry_failure_reasons(rough_paper: EvalResult) -> None:
+    failed = [r for r in rough_paper.records if not r.landed]
+    assert failed, "the paper law is expected to lose drones on rough_sea"
+    for r in failed:
+        assert r.failure in FAILURE_NAMES
+        assert r.touchdown_time_s is None and r.landing_error_m is None and not r.safe and not r.on_slot
+    assert all(r.failure == "" for r in rough_paper.records if r.landed)
+    counts = rough_paper.summary["failures"]
+    assert sum(counts.values()) == len(failed)
+    for name, count in counts.items():
+        assert count == sum(r.failure == name for r in failed)
+    assert rough_paper.summary["landed_rate"] == pytest.approx(1 - len(failed) / 30)
+
+
+def test_wilson_interval_known_values() -> None:
+    lo, hi = wilson_interval(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.27753, abs=1e-5)
+    lo, hi = wilson_interval(5, 10)
+    assert (lo, hi) == pytest.approx((0.23659, 0.76341), abs=1e-5)
+    with pytest.raises(ValueError, match="trials"):
+        wilson_interval(3, 2)
+
+
+def test_comparison_table_puts_policies_side_by_side(rough_paper: EvalResult, rough_tracking: EvalResult) -> None:
+    table = format_comparison([rough_paper, rough_tracking])
+    header = next(line for line in table.splitlines() if line.startswith("metric"))
+    assert header.split() == ["metric", "lqri-paper", "lqri-tracking"]
+    assert "safe touchdown rate" in table and "water" in table
+
+
+# ------------------------------------------------------------------ policies
+def test_lqri_policy_acts_with_zeros() -> None:
+    policy = resolve_policy("lqri-tracking")
+    assert isinstance(policy, LQRIPolicy) and isinstance(policy, Policy)
+    assert (policy.name, policy.baseline, policy.action_mode, policy.action_repeat) == (
+        "lqri-tracking",
+        "tracking",
+        "residual",
+        1,
+    )
+    assert policy.needs_observations is False
+    policy.reset(3)
+    action = policy.act(np.zeros((3, 10, OBS_DIM), dtype=np.float32))
+    assert action.shape == (3, 10, 4) and action.dtype == np.float32 and not action.any()
+    with pytest.raises(ConfigError, match="law"):
+        LQRIPolicy("pid")
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ("lqr", "expected lqri-paper, lqri-tracking, pretrained:NAME or a model directory"),
+        ("/no/such/model", "no such file or directory"),
+        ("pretrained:no-such-model", "pretrained:NAME with NAME one of"),
+    ],
+)
+def test_resolve_policy_rejects_bad_specs(spec: str, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        resolve_policy(spec)
+
+
+def test_a_directory_without_a_model_is_rejected(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"expected a file model\.zip"):
+        resolve_policy(str(tmp_path))
+
+
+def test_pretrained_names_is_a_sorted_tuple() -> None:
+    names = pretrained_names()
+    assert isinstance(names, tuple) and list(names) == sorted(names)
+
+
+def test_sb3_policy_loads_a_model_directory(tiny_model_dir: Path) -> None:
+    policy = resolve_policy(str(tiny_model_dir))
+    assert isinstance(policy, SB3Policy)
+    assert (policy.action_mode, policy.baseline, policy.action_repeat) == ("residual", "tracking", ACTION_REPEAT)
+    assert policy.needs_observations and policy.vecnormalize is not None
+    assert policy.config["note"] == "extra keys are kept"
+    action = policy.act(np.zeros((2, 10, OBS_DIM), dtype=np.float32))
+    assert action.shape == (2, 10, 4) and action.dtype == np.float32
+    assert np.all(np.abs(action) <= 1.0)
+
+
+def test_sb3_config_without_required_keys_is_rejected(tiny_model_dir: Path, tmp_path: Path) -> None:
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "model.zip").write_bytes((tiny_model_dir / "model.zip").read_bytes())
+    (broken / "config.json").write_text(json.dumps({"algo": "ppo", "scenario": "paper"}))
+    with pytest.raises(ValueError, match="missing"):
+        resolve_policy(str(broken))
+
+
+def test_sb3_evaluation_matches_the_landing_task_loop(tiny_model_dir: Path) -> None:
+    """The evaluator's action handling is the task's: actions every action_repeat steps, clipped, mapped."""
+    policy = SB3Policy(tiny_model_dir)
+    result = evaluate(policy, "paper", 1, 5)
+    task = LandingTask("paper", 1, action_mode="residual", baseline="tracking")
+    obs = task.reset(seeds=np.array([5]))
+    sim, step = task.sim, 0
+    while not (sim.done[0] or sim.truncated[0]):
+        if step % ACTION_REPEAT == 0:
+            action = policy.act(obs)
+        obs, *_ = task.step(action)
+        step += 1
+    errors = [r.landing_error_m for r in result.records]
+    expected = [o.landing_error_m for o in sim.outcomes(0)]
+    assert errors == expected
+    assert result.summary["mean_episode_time_s"] == pytest.approx(float(sim.time[0]))
+
+
+# ----------------------------------------------------------------------- CLI
+def test_cli_evaluates_a_model_directory_end_to_end(tiny_model_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "sb3"
+    status, stdout = _run_cli(
+        ["eval", "--policy", str(tiny_model_dir), "--policy", "lqri-tracking", "--episodes", "2",
+         "--out", str(out), "--no-progress", "--no-figures"]
+    )  # fmt: skip
+    assert status == 0, stdout
+    entries = json.loads((out / "summary.json").read_text())["entries"]
+    assert [e["policy"] for e in entries] == [str(tiny_model_dir), "lqri-tracking"]
+    assert entries[0]["policy_info"]["kind"] == "sb3" and entries[0]["policy_info"]["vecnormalize"] is True
+    with (out / "episodes.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 2 * 2 * 10
+    header = stdout.splitlines()[next(i for i, line in enumerate(stdout.splitlines()) if line.startswith("metric"))]
+    assert str(tiny_model_dir) in header and "lqri-tracking" in header
+
+
+def test_cli_writes_the_files_atomically(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "eval"
+    out.mkdir()
+    (out / "summary.json").write_text("old")
+    moves: list[tuple[Path, Path]] = []
+    real_replace = os.replace
+
+    def spy(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> None:
+        moves.append((Path(src), Path(dst)))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(atomic_io.os, "replace", spy)
+    status, stdout = _run_cli(
+        ["eval", "--episodes", "2", "--seed", "7", "--scenario", "paper", "--scenario", "rough_sea",
+         "--out", str(out), "--no-progress"]
+    )  # fmt: skip
+    assert status == 0
+    assert sorted(os.listdir(out)) == sorted(EVAL_FILES)  # no temporary file left
+    for name in EVAL_FILES:
+        assert f"wrote {out / name}" in stdout
+        src = next(s for s, d in moves if d == out / name)
+        assert src.parent == out and src.name.startswith(f".{name}.") and src.suffix == ".tmp"
+    for name in EVAL_FILES[2:]:
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+    entries = json.loads((out / "summary.json").read_text())["entries"]
+    assert [(e["policy"], e["scenario"], e["episodes"], e["seed"]) for e in entries] == [
+        ("lqri-paper", "paper", 2, 7),
+        ("lqri-paper", "rough_sea", 2, 7),
+    ]
+    with (out / "episodes.csv").open() as handle:
+        reader = csv.reader(handle)
+        assert tuple(next(reader)) == RECORD_FIELDS
+        rows = list(reader)
+    assert len(rows) == 2 * 2 * 10
+    assert {row[RECORD_FIELDS.index("seed")] for row in rows} == {"7", "8"}
+    # the CSV holds the same numbers as the summary
+    paper = [row for row in rows if row[1] == "paper"]
+    errors = [float(row[RECORD_FIELDS.index("landing_error_m")]) for row in paper]
+    assert math.isclose(np.mean(errors), entries[0]["landing_error_m"]["mean"], rel_tol=1e-12)
+
+
+def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needles"),
+    [
+        (["--policy", "lqr"], ["--policy", "'lqr'", "lqri-paper", "lqri-tracking", "pretrained:NAME"]),
+        (["--policy", "/no/such/dir"], ["--policy", "/no/such/dir", "no such file or directory"]),
+        (["--policy", "pretrained:nothing"], ["--policy", "pretrained:NAME", "'nothing'"]),
+        (["--episodes", "0"], ["--episodes", "expected an integer >= 1, got 0"]),
+        (["--episodes", "many"], ["--episodes", "'many'"]),
+        (["--scenario", "atlantis"], ["--scenario", "atlantis", "paper", "rough_sea"]),
+        (["--safe-tilt-deg", "-1"], ["--safe-tilt-deg", "> 0"]),
+    ],
+)
+def test_bad_input_exits_2_with_one_clear_line(
+    argv: list[str], needles: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "never"
+    assert main(["eval", *argv, "--out", str(out), "--no-progress"]) == 2
+    line = _one_error_line(capsys)
+    assert line.startswith("swarm-land eval: error:")
+    for needle in needles:
+        assert needle in line, (needle, line)
+    assert not out.exists()
+
+
+def test_out_that_is_a_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "file"
+    target.write_text("x")
+    assert main(["eval", "--out", str(target), "--no-progress"]) == 2
+    assert "expected a directory" in _one_error_line(capsys)
+
+
+def test_records_are_landed_drones_only_in_values(rough_tracking: EvalResult) -> None:
+    values = rough_tracking.values("landing_error_m")
+    assert values.size == sum(r.landed for r in rough_tracking.records)
+    assert rough_tracking.summary["landing_error_m"]["n"] == values.size
+    assert np.all(np.isfinite(values))
+    assert all(r.landed == (r.failure == "") for r in rough_tracking.records)
+    assert all(rec.level >= 0 for rec in rough_tracking.records)
+    assert sum(1 for r in rough_tracking.records if r.role == "leader") == 6
+    assert {r.scenario for r in rough_tracking.records} == {"rough_sea"}
+    assert sum(r.landed for r in rough_tracking.records) == round(rough_tracking.summary["landed_rate"] * 60)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn
 
+from baselines import bench
 from swarm_env.errors import ConfigError
 from swarm_env.swarm.lqri import LAWS
 from swarm_env.swarm.scenario import scenario_names
@@ -106,12 +107,123 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------- eval
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _add_eval_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--policy", action="append", default=None, metavar="P",
+        help="lqri-paper, lqri-tracking, a trained model directory or pretrained:NAME; repeat to compare "
+        "(default: lqri-paper)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--scenario", action="append", choices=scenario_names(), default=None, metavar="S",
+        help=f"scenario preset, one of {', '.join(scenario_names())}; repeat for several (default: paper)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--episodes", type=_positive_int, default=100, metavar="N", help="episodes per scenario (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--seed", type=_seed, default=0, metavar="K", help="episode e has seed K + e, K >= 0 (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("runs") / "eval", metavar="DIR",
+        help="output directory, created if missing (default: %(default)s)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--safe-normal-speed", type=_positive_float, default=1.0, metavar="V",
+        help="largest safe touchdown speed along the deck normal, m/s (default: %(default)s)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--safe-tilt-deg", type=_positive_float, default=20.0, metavar="DEG",
+        help="largest safe tilt at touchdown, deg (default: %(default)s)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--on-slot-error", type=_positive_float, default=1.0, metavar="M",
+        help="largest landing error counted as on the slot, m (default: %(default)s)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--batch-size", type=_positive_int, default=1000, metavar="W",
+        help="worlds simulated together; results do not depend on it (default: %(default)s)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--workers", type=_positive_int, default=None, metavar="T",
+        help="threads stepping LQR-I batches at once; results do not depend on it (default: the CPUs available)",
+    )  # fmt: skip
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar (default: shown on a terminal)")
+    parser.add_argument("--no-figures", action="store_true", help="write summary.json and episodes.csv only")
+
+
+def _run_eval(args: argparse.Namespace) -> int:
+    from baselines.evaluate import Thresholds, evaluate, format_comparison, write_outputs
+    from baselines.policies import resolve_policy
+
+    prog = f"{PROG} eval"
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(prog, f"argument --out: expected a directory, got the file {str(args.out)!r}")
+    specs = list(dict.fromkeys(args.policy or ["lqri-paper"]))
+    scenarios = list(dict.fromkeys(args.scenario or ["paper"]))
+    policies = []
+    for spec in specs:
+        try:
+            policies.append(resolve_policy(spec))
+        except ValueError as exc:
+            raise UsageError(prog, f"argument --policy: {str(exc).removeprefix('policy: ')}") from None
+    thresholds = Thresholds(
+        safe_normal_speed_mps=args.safe_normal_speed,
+        safe_tilt_deg=args.safe_tilt_deg,
+        on_slot_error_m=args.on_slot_error,
+    )
+    progress = not args.no_progress and sys.stderr.isatty()
+    results = []
+    for scenario in scenarios:
+        for policy in policies:
+            results.append(
+                evaluate(
+                    policy, scenario, args.episodes, args.seed,
+                    thresholds=thresholds, batch_size=args.batch_size, workers=args.workers, progress=progress,
+                )
+            )  # fmt: skip
+    print(format_comparison(results))
+    for path in write_outputs(args.out, results, figures=not args.no_figures):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
 #: The sub-commands, by name.
 COMMANDS: dict[str, Command] = {
     "reproduce": Command(
         help="run the paper's section 5 scenario once; print the per-drone table, write metrics.json and Fig. 6/7",
         add_arguments=_add_reproduce_arguments,
         run=_run_reproduce,
+    ),
+    "eval": Command(
+        help="evaluate policies over seeded episodes in the batched simulator; write summary.json, episodes.csv, plots",
+        add_arguments=_add_eval_arguments,
+        run=_run_eval,
+    ),
+    "bench": Command(
+        help="time the simulator, the envs and evaluation, check memory; print the figures against their targets",
+        add_arguments=bench.add_arguments,
+        run=bench.run,
     ),
 }
 

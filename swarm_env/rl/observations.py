@@ -81,6 +81,7 @@ def observe_into(
     t_land: float,
     inv_scale: np.ndarray,  # (OBS_DIM,)
     worlds: np.ndarray,  # (K,) worlds to fill
+    features: bool,  # False: only the slot distances (a held action's inner steps)
 ) -> None:  # pragma: no cover - compiled
     """Fill the observations of the listed worlds (see :data:`OBS_FEATURES`) and each drone's
     horizontal distance to its slot in deck coordinates."""
@@ -90,6 +91,11 @@ def observe_into(
     for w in worlds:
         sw = state[w]
         pose = deck[w]
+        if not features:
+            for i in range(n_drones):
+                sf = surface_below(pose, sw[i, 9], sw[i, 10])
+                slot_distance[w, i] = math.hypot(sf[1] - slots[i, 0], sf[2] - slots[i, 1])
+            continue
         lx, ly, _ = deck_point(pose, slots[0, 0], slots[0, 1])
         lead = surface_below(pose, lx, ly)
         for i in range(n_drones):

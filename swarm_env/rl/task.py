@@ -53,14 +53,21 @@ class LandingTask:
         self._thrust_max = float(self.sim.u_max[0])
         self.slot_distance = np.zeros((self.n_worlds, self.n_drones))
         self.last_action = np.zeros((self.n_worlds, self.n_drones, 4), dtype=np.float32)
+        self._scratch = np.empty((self.n_worlds, self.n_drones, OBS_DIM), dtype=np.float32)
 
     @property
     def observation_dim(self) -> int:
         """Length of one drone's observation."""
         return OBS_DIM
 
-    def observe(self, worlds: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
-        """Observations (W, N, OBS_DIM) float32; with ``worlds``, only those rows of ``out`` are filled."""
+    def observe(
+        self, worlds: np.ndarray | None = None, out: np.ndarray | None = None, *, features: bool = True
+    ) -> np.ndarray:
+        """Observations (W, N, OBS_DIM) float32; with ``worlds``, only those rows of ``out`` are filled.
+
+        With ``features=False`` only :attr:`slot_distance` is updated (what the rewards need)
+        and ``out`` is returned unfilled.
+        """
         sim = self.sim
         if out is None:
             out = np.empty((self.n_worlds, self.n_drones, OBS_DIM), dtype=np.float32)
@@ -68,7 +75,7 @@ class LandingTask:
         observe_into(
             out, self.slot_distance, sim.state, sim.deck, sim.altitude_filter, sim.time, sim.baseline_command,
             sim._parents, sim._offsets, sim.slots, self._levels,
-            sim.u_trim[0], self.scenario.formation.landing_command_time, self._inv_scale, idx,
+            sim.u_trim[0], self.scenario.formation.landing_command_time, self._inv_scale, idx, features,
         )  # fmt: skip
         return out
 
@@ -79,7 +86,12 @@ class LandingTask:
         return self.observe()
 
     def step(
-        self, action: np.ndarray, active: np.ndarray | None = None, truncating: np.ndarray | None = None
+        self,
+        action: np.ndarray,
+        active: np.ndarray | None = None,
+        truncating: np.ndarray | None = None,
+        *,
+        observe: bool = True,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance one control step.
 
@@ -89,6 +101,8 @@ class LandingTask:
             active: (W,) bool, worlds to advance; default all.
             truncating: (W,) bool, worlds whose episode ends by truncation after this step
                 (drones still flying there get the failure penalty).
+            observe: compute the observations; ``False`` for the inner steps of a held
+                action, where only the rewards are needed (``obs`` is then uninitialised).
 
         Returns:
             ``(obs, reward, terms, flying_before)``: observations (W, N, OBS_DIM) float32,
@@ -102,7 +116,7 @@ class LandingTask:
         residual, setpoint, direct = to_simulator_inputs(self.action_mode, a, self.actions, self._thrust_max)
         self.sim.step(residual, setpoint, direct=direct, active=active)
         self.last_action[...] = a
-        obs = self.observe()
+        obs = self.observe(features=observe) if observe else self.observe(out=self._scratch, features=False)
         reward, terms = landing_rewards(
             self.rewards,
             flying_before=flying_before,

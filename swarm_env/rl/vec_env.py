@@ -134,10 +134,11 @@ class SwarmVecEnv(VecEnv):
         idle = self._ended.copy()  # drones that had ended before this step
         total = np.zeros((self.n_worlds, self.n_drones), dtype=np.float32)
         truncated_world = np.zeros(self.n_worlds, dtype=bool)
-        for _ in range(self.action_repeat):
+        for k in range(self.action_repeat):
             live = ~truncated_world & ~np.all(self._ended, axis=1)
             last = live & (sim.step_count + 1 >= self.max_steps)
-            obs, reward, _, _ = task.step(self._actions, active=live, truncating=last)
+            final = k == self.action_repeat - 1
+            obs, reward, _, _ = task.step(self._actions, active=live, truncating=last, observe=final)
             total += reward
             self._ended |= sim.status != FLYING
             truncated_world |= last

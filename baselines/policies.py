@@ -1,0 +1,316 @@
+"""Policies for evaluation: observations of all drones in, normalised actions out.
+
+One interface, :class:`Policy`, covers the paper's LQR-I (:class:`LQRIPolicy` with the
+``"paper"`` law), the tracking LQR-I (the ``"tracking"`` law) and any trained
+Stable-Baselines3 model (:class:`SB3Policy`). A policy names the action mode and the LQR-I
+law its actions are meant for; the evaluator builds the simulator to match, holds each
+action for :attr:`Policy.action_repeat` control steps and maps it to simulator input with
+:func:`swarm_env.rl.actions.to_simulator_inputs`, as :class:`~swarm_env.rl.vec_env.SwarmVecEnv`
+does in training.
+
+On the command line a policy is named by a spec string (:func:`resolve_policy`):
+
+* ``lqri-paper``, ``lqri-tracking``: the LQR-I baselines (zero residual);
+* a directory holding a trained model (see :class:`SB3Policy`);
+* ``pretrained:NAME``: the directory ``training/pretrained/NAME/`` shipped in the package.
+
+Loading a model directory unpickles ``model.zip`` and ``vecnormalize.pkl``: load only
+directories you trust.
+"""
+
+from __future__ import annotations
+
+import abc
+import importlib.resources
+import json
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarm_env import _validate as v
+from swarm_env.errors import ConfigError
+from swarm_env.rl.actions import ACTION_MODES, ActionConfig
+from swarm_env.rl.observations import OBS_DIM
+from swarm_env.swarm.lqri import LAWS
+
+__all__ = [
+    "LQRI_SPECS",
+    "PRETRAINED_PREFIX",
+    "SB3_ALGOS",
+    "LQRIPolicy",
+    "Policy",
+    "SB3Policy",
+    "pretrained_names",
+    "resolve_policy",
+]
+
+#: Spec strings of the LQR-I baselines, by law.
+LQRI_SPECS = {"lqri-paper": "paper", "lqri-tracking": "tracking"}
+#: Prefix of the spec of a model shipped in ``training/pretrained/``.
+PRETRAINED_PREFIX = "pretrained:"
+#: Stable-Baselines3 algorithms a model directory may name in ``config.json``.
+SB3_ALGOS = ("ppo", "sac")
+#: Keys ``config.json`` must have.
+CONFIG_KEYS = ("algo", "scenario", "action_mode", "baseline", "action_repeat")
+N_ACTIONS = 4
+
+
+class Policy(abc.ABC):
+    """Maps the observations of all drones of many worlds to their normalised actions.
+
+    Attributes:
+        name: how tables, files and figures name the policy.
+        action_mode: how actions become simulator input, one of ``ACTION_MODES``
+            (``"residual"``, ``"setpoint"``, ``"direct"``).
+        baseline: the LQR-I law under the residual modes, ``"paper"`` or ``"tracking"``.
+        action_repeat: control steps each action is held for, >= 1.
+        needs_observations: False when :meth:`act` ignores its input; the evaluator then
+            skips computing observations, passes a zero array and may call the policy from
+            several threads at once (such a policy must keep no per-world state).
+        actions: the action scales the policy was trained with.
+    """
+
+    name: str
+    action_mode: str
+    baseline: str
+    action_repeat: int
+    needs_observations: bool
+    actions: ActionConfig
+
+    def reset(self, n_worlds: int) -> None:  # noqa: B027 - most policies keep no state
+        """Start new episodes in ``n_worlds`` worlds (clears any per-episode state)."""
+
+    @abc.abstractmethod
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Actions for every drone.
+
+        Args:
+            obs: (W, N, 37) float32 observations (see ``swarm_env.rl.observations``).
+
+        Returns:
+            (W, N, 4) float32 normalised actions in [-1, 1].
+        """
+
+    def describe(self) -> dict[str, Any]:
+        """What the policy is, for ``summary.json``: kind, action mode, law, action repeat."""
+        return {
+            "kind": type(self).__name__,
+            "action_mode": self.action_mode,
+            "baseline": self.baseline,
+            "action_repeat": self.action_repeat,
+        }
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r})"
+
+
+class LQRIPolicy(Policy):
+    """An LQR-I baseline: the zero residual over the ``law``'s command.
+
+    Args:
+        law: ``"paper"`` (eq. 13, absolute-state feedback) or ``"tracking"``.
+        name: display name; default ``lqri-<law>``.
+
+    Raises:
+        ConfigError: for an unknown law.
+    """
+
+    def __init__(self, law: str = "paper", *, name: str | None = None) -> None:
+        self.baseline = v.one_of("law", law, LAWS)
+        self.name = f"lqri-{self.baseline}" if name is None else str(name)
+        self.action_mode = "residual"
+        self.action_repeat = 1
+        self.needs_observations = False
+        self.actions = ActionConfig()
+        self._zeros = np.zeros((0, 0, N_ACTIONS), dtype=np.float32)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """(W, N, 4) zeros: the LQR-I command alone (read-only, shared between calls)."""
+        shape = (*np.shape(obs)[:2], N_ACTIONS)
+        if self._zeros.shape != shape:
+            self._zeros = np.zeros(shape, dtype=np.float32)
+            self._zeros.setflags(write=False)
+        return self._zeros
+
+    def describe(self) -> dict[str, Any]:
+        """See :meth:`Policy.describe`."""
+        return {**super().describe(), "kind": "lqri"}
+
+
+class SB3Policy(Policy):
+    """A trained Stable-Baselines3 model, one shared policy for every drone.
+
+    The directory holds
+
+    * ``model.zip``: the model, saved with ``model.save()``;
+    * ``config.json``: at least ``{"algo": "ppo" | "sac", "scenario": str,
+      "action_mode": str, "baseline": str, "action_repeat": int}``, optionally
+      ``"actions"``: the :class:`~swarm_env.rl.actions.ActionConfig` fields it was trained
+      with (default scales otherwise); other keys are kept in :attr:`config`;
+    * optionally ``vecnormalize.pkl``: an SB3 ``VecNormalize`` saved with ``.save()``,
+      whose observation statistics are applied before the model.
+
+    Actions are ``model.predict(obs, deterministic=True)`` on the (W * N, 37) observations.
+
+    Args:
+        directory: the model directory.
+        name: display name; default the directory as given.
+
+    Raises:
+        FileNotFoundError: if the directory, ``model.zip`` or ``config.json`` is missing.
+        ConfigError: if ``config.json`` lacks a key or has an invalid value, or the model's
+            observation or action space is not the landing task's.
+    """
+
+    def __init__(self, directory: str | Path, *, name: str | None = None) -> None:
+        path = Path(directory)
+        self.directory = path
+        self.name = str(directory) if name is None else str(name)
+        if not path.is_dir():
+            raise FileNotFoundError(f"model directory: expected a directory, got {str(path)!r} (not found)")
+        for required in ("model.zip", "config.json"):
+            if not (path / required).is_file():
+                raise FileNotFoundError(f"model directory {str(path)!r}: expected a file {required}, found none")
+        self.config = _read_config(path / "config.json")
+        self.algo = self.config["algo"]
+        self.trained_scenario = self.config["scenario"]
+        self.action_mode = self.config["action_mode"]
+        self.baseline = self.config["baseline"]
+        self.action_repeat = self.config["action_repeat"]
+        self.actions = _action_config(self.config.get("actions"))
+        self.needs_observations = True
+        self.model = _load_model(self.algo, path / "model.zip")
+        self.vecnormalize = _load_vecnormalize(path / "vecnormalize.pkl")
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """See :meth:`Policy.act`."""
+        arr = np.asarray(obs, dtype=np.float32)
+        if arr.ndim != 3 or arr.shape[2] != OBS_DIM:
+            raise ValueError(f"obs: expected shape (W, N, {OBS_DIM}), got {arr.shape}")
+        flat = arr.reshape(-1, OBS_DIM)
+        if self.vecnormalize is not None:
+            flat = np.asarray(self.vecnormalize.normalize_obs(flat), dtype=np.float32)
+        actions, _ = self.model.predict(flat, deterministic=True)
+        return np.asarray(actions, dtype=np.float32).reshape(*arr.shape[:2], N_ACTIONS)
+
+    def describe(self) -> dict[str, Any]:
+        """See :meth:`Policy.describe`; adds the algorithm, the training scenario and the directory."""
+        return {
+            **super().describe(),
+            "kind": "sb3",
+            "algo": self.algo,
+            "trained_scenario": self.trained_scenario,
+            "directory": str(self.directory),
+            "vecnormalize": self.vecnormalize is not None,
+        }
+
+
+def _read_config(path: Path) -> dict[str, Any]:
+    try:
+        config = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{path}: expected JSON, got a parse error: {exc}") from None
+    if not isinstance(config, dict):
+        raise ConfigError(f"{path}: expected a JSON object, got {type(config).__name__}")
+    missing = [k for k in CONFIG_KEYS if k not in config]
+    if missing:
+        raise ConfigError(f"{path}: expected keys {list(CONFIG_KEYS)}, missing {missing}")
+    v.one_of("config.json algo", config["algo"], SB3_ALGOS)
+    v.one_of("config.json action_mode", config["action_mode"], ACTION_MODES)
+    v.one_of("config.json baseline", config["baseline"], LAWS)
+    if not isinstance(config["scenario"], str):
+        raise ConfigError(f"config.json scenario: expected a scenario name, got {config['scenario']!r}")
+    v.positive_int("config.json action_repeat", config["action_repeat"])
+    return config
+
+
+def _action_config(value: Any) -> ActionConfig:
+    if value is None:
+        return ActionConfig()
+    if not isinstance(value, dict):
+        raise ConfigError(f"config.json actions: expected an object of ActionConfig fields, got {value!r}")
+    kwargs: dict[str, Any] = {k: tuple(x) if isinstance(x, list) else x for k, x in value.items()}
+    try:
+        return ActionConfig(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"config.json actions: {exc}") from None
+
+
+def _load_model(algo: str, path: Path) -> Any:
+    from stable_baselines3 import PPO, SAC
+
+    model = PPO.load(path, device="cpu") if algo == "ppo" else SAC.load(path, device="cpu")
+    obs_shape = getattr(model.observation_space, "shape", None)
+    act_shape = getattr(model.action_space, "shape", None)
+    if obs_shape != (OBS_DIM,) or act_shape != (N_ACTIONS,):
+        raise ConfigError(
+            f"{path}: expected observation shape ({OBS_DIM},) and action shape ({N_ACTIONS},), "
+            f"got {obs_shape} and {act_shape}"
+        )
+    return model
+
+
+def _load_vecnormalize(path: Path) -> Any:
+    if not path.is_file():
+        return None
+    with path.open("rb") as handle:
+        vecnormalize = pickle.load(handle)
+    if not hasattr(vecnormalize, "normalize_obs"):
+        raise ConfigError(f"{path}: expected a pickled VecNormalize, got {type(vecnormalize).__name__}")
+    # evaluation: freeze the running statistics
+    vecnormalize.training = False
+    return vecnormalize
+
+
+def _pretrained_root() -> Path:
+    # training/ is a regular package, so files() is a real directory for a normal or editable install
+    return Path(str(importlib.resources.files("training") / "pretrained"))
+
+
+def pretrained_names() -> tuple[str, ...]:
+    """Names of the models shipped in ``training/pretrained/`` (directories with a ``model.zip``), sorted."""
+    root = _pretrained_root()
+    if not root.is_dir():
+        return ()
+    return tuple(sorted(p.name for p in root.iterdir() if p.is_dir() and (p / "model.zip").is_file()))
+
+
+def resolve_policy(spec: str) -> Policy:
+    """The policy a command-line spec names.
+
+    Args:
+        spec: ``"lqri-paper"``, ``"lqri-tracking"``, ``"pretrained:NAME"`` or the path of a
+            model directory (see :class:`SB3Policy`).
+
+    Returns:
+        The policy, named ``spec``.
+
+    Raises:
+        ValueError: for a spec of none of these forms, a missing directory, an unknown
+            pretrained name (the message lists the available ones) or an invalid model
+            directory.
+    """
+    if not isinstance(spec, str) or not spec:
+        raise ValueError(f"policy: expected a non-empty string, got {spec!r}")
+    if spec in LQRI_SPECS:
+        return LQRIPolicy(LQRI_SPECS[spec], name=spec)
+    if spec.startswith(PRETRAINED_PREFIX):
+        name = spec[len(PRETRAINED_PREFIX) :]
+        available = pretrained_names()
+        if name not in available:
+            listing = ", ".join(available) if available else f"none (no model directories in {_pretrained_root()})"
+            raise ValueError(f"policy {spec!r}: expected pretrained:NAME with NAME one of: {listing}; got {name!r}")
+        directory = _pretrained_root() / name
+    else:
+        directory = Path(spec)
+        if not directory.exists():
+            raise ValueError(
+                f"policy: expected {', '.join(LQRI_SPECS)}, pretrained:NAME or a model directory; "
+                f"got {spec!r}, which is none of these (no such file or directory)"
+            )
+    try:
+        return SB3Policy(directory, name=spec)
+    except (FileNotFoundError, ConfigError) as exc:
+        raise ValueError(f"policy {spec!r}: {exc}") from None

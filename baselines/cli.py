@@ -208,6 +208,18 @@ def _run_eval(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    from training.train_residual import add_arguments
+
+    add_arguments(parser)
+
+
+def _run_train(args: argparse.Namespace) -> int:
+    from training.train_residual import run_from_args
+
+    return run_from_args(args)
+
+
 #: The sub-commands, by name.
 COMMANDS: dict[str, Command] = {
     "reproduce": Command(
@@ -224,6 +236,11 @@ COMMANDS: dict[str, Command] = {
         help="time the simulator, the envs and evaluation, check memory; print the figures against their targets",
         add_arguments=bench.add_arguments,
         run=bench.run,
+    ),
+    "train": Command(
+        help="train a Stable-Baselines3 residual agent on the batched vector env (PPO or SAC)",
+        add_arguments=_add_train_arguments,
+        run=_run_train,
     ),
 }
 

@@ -61,7 +61,7 @@ def _make_model(cfg: TrainConfig, venv: Any, tb_dir: Path) -> Any:
     from stable_baselines3 import PPO, SAC
 
     policy_kwargs = {"net_arch": list(cfg.net_arch), "log_std_init": cfg.log_std_init}
-    common = {"learning_rate": cfg.learning_rate, "gamma": cfg.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
+    common: dict[str, Any] = {"learning_rate": cfg.learning_rate, "gamma": cfg.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
     if cfg.algo == "ppo":
         return PPO(
             "MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
@@ -100,23 +100,24 @@ def save_policy_dir(
     write_json_atomic(directory / "config.json", {**cfg.to_dict(), **(extra or {})})
 
 
-class _LivePolicy:
-    """The model being trained, seen through the evaluator's policy interface."""
+def _live_policy(model: Any, venv: Any, cfg: TrainConfig) -> Any:
+    """The model being trained, seen through the evaluator's :class:`~baselines.policies.Policy` interface."""
+    from baselines.policies import Policy
+    from swarm_env.rl.actions import ActionConfig
 
-    needs_observations = True
+    class LivePolicy(Policy):
+        def __init__(self) -> None:
+            self.name = f"{cfg.algo}-{cfg.scenario} (training)"
+            self.action_mode, self.baseline, self.action_repeat = cfg.action_mode, cfg.baseline, cfg.action_repeat
+            self.needs_observations = True
+            self.actions = ActionConfig()
 
-    def __init__(self, model: Any, venv: Any, cfg: TrainConfig) -> None:
-        self.model, self.venv, self.cfg = model, venv, cfg
-        self.action_mode, self.baseline, self.action_repeat = cfg.action_mode, cfg.baseline, cfg.action_repeat
-        self.name = "training"
+        def act(self, obs: np.ndarray) -> np.ndarray:
+            flat = obs.reshape(-1, obs.shape[-1])
+            action, _ = model.predict(venv.normalize_obs(flat), deterministic=True)
+            return np.asarray(action, dtype=np.float32).reshape(*obs.shape[:-1], 4)
 
-    def reset(self, n_worlds: int) -> None:
-        """Nothing to reset: the policy is memoryless."""
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        flat = obs.reshape(-1, obs.shape[-1])
-        action, _ = self.model.predict(self.venv.normalize_obs(flat), deterministic=True)
-        return np.asarray(action, dtype=np.float32).reshape(*obs.shape[:-1], 4)
+    return LivePolicy()
 
 
 def _evaluate(policy: Any, cfg: TrainConfig) -> dict[str, Any]:
@@ -194,7 +195,7 @@ def _callbacks(
             n = self.model.num_timesteps
             if n >= self.next_eval:
                 self.next_eval = n + cfg.eval_every
-                summary = _evaluate(_LivePolicy(self.model, venv, cfg), cfg)
+                summary = _evaluate(_live_policy(self.model, venv, cfg), cfg)
                 row = _curve_row(n, time.time() - start_wall, summary)
                 curve.append(row)
                 _write_curve(out / "learning_curve.csv", curve)
@@ -256,7 +257,7 @@ def train(cfg: TrainConfig, out: Path, *, resume: bool = False, progress: bool =
         venv = _make_venv(cfg, int(saved["next_seed"]))
         venv = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), venv.venv)
         venv.training = True
-        algo = {"ppo": PPO, "sac": SAC}[cfg.algo]
+        algo: Any = {"ppo": PPO, "sac": SAC}[cfg.algo]
         model = algo.load(ckpt / "model.zip", env=venv, device="cpu", tensorboard_log=str(out / "tb"))
         curve = [row for row in _read_curve(out / "learning_curve.csv") if int(row["timesteps"]) <= model.num_timesteps]
         start_wall -= float(curve[-1]["wall_time_s"]) if curve else 0.0
@@ -273,7 +274,7 @@ def train(cfg: TrainConfig, out: Path, *, resume: bool = False, progress: bool =
             reset_num_timesteps=reset, tb_log_name=f"{cfg.algo}",
         )  # fmt: skip
     wall = time.time() - start_wall
-    final_summary = _evaluate(_LivePolicy(model, venv, cfg), cfg)
+    final_summary = _evaluate(_live_policy(model, venv, cfg), cfg)
     curve.append(_curve_row(int(model.num_timesteps), wall, final_summary))
     _write_curve(out / "learning_curve.csv", curve)
     save_policy_dir(

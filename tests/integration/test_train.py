@@ -1,0 +1,87 @@
+"""A tiny training run end to end: train, save, resume, load, evaluate."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from baselines.cli import main
+from baselines.evaluate import evaluate
+from baselines.policies import SB3Policy
+from swarm_env.errors import ConfigError
+from training.config import TrainConfig, load_config
+from training.train_residual import train
+
+TINY = [
+    "--set", "timesteps=1280", "--set", "n_worlds=1", "--set", "n_steps=64", "--set", "batch_size=64",
+    "--set", "n_epochs=1", "--set", "eval_every=640", "--set", "checkpoint_every=640", "--set", "eval_episodes=1",
+    "--set", "action_repeat=20",
+]  # fmt: skip
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_train_save_resume_load_evaluate(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--algo", "ppo", "--scenario", "paper", "--out", str(out), "--no-progress", *TINY]) == 0
+    for name in ("model.zip", "vecnormalize.pkl", "config.json", "learning_curve.csv", "checkpoints/latest.json"):
+        assert (out / name).is_file(), name
+    config = json.loads((out / "config.json").read_text())
+    assert config["algo"] == "ppo" and config["action_mode"] == "setpoint" and config["timesteps_done"] >= 1280
+    rows = (out / "learning_curve.csv").read_text().splitlines()
+    assert rows[0].startswith("timesteps,") and len(rows) >= 3
+    assert not list(out.rglob(".tmp-*")) and not list(out.rglob(".save-*"))
+
+    # resume continues from the latest checkpoint, to the new total
+    assert main(["train", "--out", str(out), "--resume", "--no-progress", *TINY[:-2], "--set", "timesteps=2560",
+                 "--set", "action_repeat=20"]) == 0  # fmt: skip
+    assert json.loads((out / "config.json").read_text())["timesteps_done"] >= 2560
+
+    # the directory alone is a policy: swarm-land eval --policy DIR
+    policy = SB3Policy(out)
+    result = evaluate(policy, "paper", 1, 5, progress=False)
+    assert result.summary["episodes"] == 1 and len(result.records) == 10
+    obs = np.zeros((1, 10, 37), dtype=np.float32)
+    assert policy.act(obs).shape == (1, 10, 4)
+    assert main(["eval", "--policy", str(out), "--episodes", "1", "--out", str(tmp_path / "eval"), "--no-progress"]) == 0
+    assert (tmp_path / "eval" / "summary.json").is_file()
+
+
+def test_sac_trains_too(tmp_path):
+    cfg = load_config(
+        None, ["timesteps=640", "n_worlds=1", "batch_size=64", "eval_every=100000", "eval_episodes=1",
+               "action_repeat=20", "checkpoint_every=100000"], algo="sac",
+    )  # fmt: skip
+    train(cfg, tmp_path / "sac", progress=False)
+    assert SB3Policy(tmp_path / "sac").algo == "sac"
+
+
+def test_config_file_and_overrides(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('scenario = "rough_sea"\nn_worlds = 4\n[rewards]\nenergy_scale = 0.05\n')
+    cfg = load_config(path, ["n_worlds=8", "rewards.success=7"], algo="sac")
+    assert (cfg.scenario, cfg.n_worlds, cfg.algo) == ("rough_sea", 8, "sac")
+    assert cfg.rewards.energy_scale == 0.05 and cfg.rewards.success == 7
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_bad_training_input_is_named(tmp_path, capsys):
+    with pytest.raises(ConfigError, match="algo"):
+        load_config(None, [], algo="dqn")
+    with pytest.raises(TypeError, match="learning_rat"):
+        load_config(None, ["learning_rat=0.1"])
+    with pytest.raises(ConfigError, match="not found"):
+        load_config(tmp_path / "missing.toml")
+    with pytest.raises(ConfigError, match="eval_seed"):
+        TrainConfig(eval_seed=5)
+    assert main(["train", "--out", str(tmp_path / "x"), "--set", "n_worlds=0"]) == 2
+    assert "n_worlds" in capsys.readouterr().err

@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 
 from swarm_env.physics.deck import deck_point, surface_below
-from swarm_env.physics.quadrotor import body_to_inertial
+from swarm_env.physics.quadrotor import body_to_inertial, load_state
 from swarm_env.swarm.kernel import formation_reference
 
 __all__ = ["OBS_DIM", "OBS_FEATURES", "OBS_LIMIT", "observe_into"]
@@ -99,13 +99,13 @@ def observe_into(
         lx, ly, _ = deck_point(pose, slots[0, 0], slots[0, 1])
         lead = surface_below(pose, lx, ly)
         for i in range(n_drones):
-            s = sw[i]
+            s = load_state(sw, i)
             m = body_to_inertial(s)
             vel[i, 0] = m[0] * s[0] + m[1] * s[1] + m[2] * s[2]
             vel[i, 1] = m[3] * s[0] + m[4] * s[1] + m[5] * s[2]
             vel[i, 2] = m[6] * s[0] + m[7] * s[1] + m[8] * s[2]
         for i in range(n_drones):
-            s = sw[i]
+            s = load_state(sw, i)
             for k in range(9):
                 f[k] = s[k]
             rx, ry, rz = formation_reference(sw, i, parents, offsets, lx, ly, zfilt[w])
@@ -151,11 +151,10 @@ def observe_into(
             f[32] = baseline[w, i, 0] / hover_thrust - 1.0
             f[33], f[34], f[35] = baseline[w, i, 1], baseline[w, i, 2], baseline[w, i, 3]
             f[36] = time[w] - t_land
-            o = out[w, i]
             for k in range(OBS_DIM):
                 v = f[k] * inv_scale[k]
                 v = 0.0 if v != v else v  # NaN -> 0; +-inf is clipped below
-                o[k] = min(max(v, -OBS_LIMIT), OBS_LIMIT)
+                out[w, i, k] = min(max(v, -OBS_LIMIT), OBS_LIMIT)
 
 
 def observation_scales() -> np.ndarray:

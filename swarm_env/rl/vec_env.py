@@ -157,7 +157,7 @@ class SwarmVecEnv(VecEnv):
             info["TimeLimit.truncated"] = bool(truncated[w, i])
             info["landed"] = bool(sim.status[w, i] == LANDED)
             info["failure"] = sim.failure_reason(w, i) if terminated[w, i] else "timeout"
-        out = flat_obs.copy()
+        out = flat_obs  # a fresh array each step: safe to hand out and to overwrite rows of
         worlds_done = np.flatnonzero(np.all(self._ended, axis=1))
         if worlds_done.size:
             fresh = task.reset(seeds=self._take_seeds(worlds_done.size), worlds=worlds_done)

@@ -61,7 +61,9 @@ def _make_model(cfg: TrainConfig, venv: Any, tb_dir: Path) -> Any:
     from stable_baselines3 import PPO, SAC
 
     policy_kwargs = {"net_arch": list(cfg.net_arch), "log_std_init": cfg.log_std_init}
-    common: dict[str, Any] = {"learning_rate": cfg.learning_rate, "gamma": cfg.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
+    common: dict[str, Any] = {
+        "learning_rate": cfg.learning_rate, "gamma": cfg.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0,
+    }  # fmt: skip
     if cfg.algo == "ppo":
         return PPO(
             "MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,

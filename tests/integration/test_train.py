@@ -52,7 +52,8 @@ def test_train_save_resume_load_evaluate(tmp_path, capsys):
     assert result.summary["episodes"] == 1 and len(result.records) == 10
     obs = np.zeros((1, 10, 37), dtype=np.float32)
     assert policy.act(obs).shape == (1, 10, 4)
-    assert main(["eval", "--policy", str(out), "--episodes", "1", "--out", str(tmp_path / "eval"), "--no-progress"]) == 0
+    eval_dir = str(tmp_path / "eval")
+    assert main(["eval", "--policy", str(out), "--episodes", "1", "--out", eval_dir, "--no-progress"]) == 0
     assert (tmp_path / "eval" / "summary.json").is_file()
 
 

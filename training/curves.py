@@ -1,0 +1,68 @@
+"""Learning-curve figure from ``learning_curve.csv`` files written by :mod:`training.train_residual`."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from baselines.io import save_figure_atomic
+
+__all__ = ["learning_curve_figure"]
+
+_PANELS = (
+    ("safe_touchdown_rate", "safe touchdown rate", False),
+    ("landing_error_mean_m", "mean landing error (m)", True),
+    ("impact_energy_mean_j", "mean impact energy (J)", True),
+)
+
+
+def _read(path: Path) -> dict[str, list[float]]:
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    cols: dict[str, list[float]] = {}
+    for key in ("timesteps", "wall_time_s", *(p[0] for p in _PANELS)):
+        cols[key] = [float(r[key]) if r.get(key) not in (None, "") else float("nan") for r in rows]
+    return cols
+
+
+def learning_curve_figure(
+    runs: Mapping[str, Path], out: Path, baselines: Mapping[str, Mapping[str, Mapping[str, float]]] | None = None
+) -> Path:
+    """Plot held-out evaluation metrics against training timesteps, one line per run.
+
+    Args:
+        runs: label -> a ``learning_curve.csv``.
+        out: the PNG to write (atomically).
+        baselines: optional label -> scenario-independent reference values
+            ``{"safe_touchdown_rate": x, "landing_error_mean_m": y, "impact_energy_mean_j": z}``,
+            drawn as horizontal dashed lines (e.g. the LQR-I laws on the same held-out seeds).
+
+    Returns:
+        ``out``.
+    """
+    fig = Figure(figsize=(12, 3.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(_PANELS))
+    for label, path in runs.items():
+        cols = _read(Path(path))
+        for ax, (key, _, _) in zip(axes, _PANELS, strict=True):
+            ax.plot([t / 1e6 for t in cols["timesteps"]], cols[key], marker="o", ms=3, label=label)
+    for label, values in (baselines or {}).items():
+        for ax, (key, _, _) in zip(axes, _PANELS, strict=True):
+            if key in values:
+                ax.axhline(float(values[key]), linestyle="--", linewidth=1.2, color="0.4")
+                ax.annotate(label, (0.99, float(values[key])), xycoords=("axes fraction", "data"), ha="right",
+                            va="bottom", fontsize=7, color="0.3")  # fmt: skip
+    for ax, (_, title, log) in zip(axes, _PANELS, strict=True):
+        ax.set_xlabel("training timesteps (millions, all drone slots)")
+        ax.set_title(title, fontsize=10)
+        if log:
+            ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    save_figure_atomic(fig, out)
+    return out

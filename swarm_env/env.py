@@ -88,7 +88,9 @@ class SwarmLandingEnv(ParallelEnv):
         Table II: all drones at z = 10 m, 7 m apart in x, at rest and level; the deck at the
         origin. ``reset(seed=...)`` draws the scenario's randomisation from the seed: initial
         position, velocity and attitude perturbations, deck phases and the sea state's
-        amplitude factor (``rough_sea``); ``paper`` has none and is exact.
+        amplitude factor (``rough_sea``); ``paper`` has none and is exact, unless asked
+    otherwise: ``parallel_env(scenario=make_scenario("paper",
+    randomisation=RandomisationConfig(position_std=0.5)))``.
 
         ## Episode End
         A drone terminates when it touches down on the deck or fails; it then leaves

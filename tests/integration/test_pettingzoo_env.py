@@ -19,6 +19,7 @@ from pettingzoo.test import (
 
 import swarm_env
 from swarm_env import ship_landing_v0
+from swarm_env.swarm.scenario import RandomisationConfig, make_scenario
 from swarm_env.swarm.simulator import SwarmSimulator
 
 ZERO = np.zeros(4, dtype=np.float32)
@@ -220,3 +221,20 @@ def test_non_finite_state_fails_the_drone_not_the_env():
     assert infos["drone_4"]["reward_terms"]["failure"] == -10.0
     assert np.all(np.isfinite(env._task.sim.state))
     assert not any(term[a] for a in term if a != "drone_4")
+
+
+def test_reset_draws_the_documented_randomisation_from_the_seed():
+    def first_obs(env, seed):
+        obs, _ = env.reset(seed=seed)
+        return np.stack([obs[a] for a in env.possible_agents])
+
+    paper = swarm_env.parallel_env()
+    assert np.array_equal(first_obs(paper, 0), first_obs(paper, 1))  # the paper scenario is exact
+    rough = swarm_env.parallel_env(scenario="rough_sea")
+    assert np.array_equal(first_obs(rough, 4), first_obs(rough, 4))
+    assert not np.array_equal(first_obs(rough, 4), first_obs(rough, 5))
+    # asked otherwise: the paper scenario with initial-state perturbations
+    shaken = make_scenario("paper", randomisation=RandomisationConfig(position_std=0.5))
+    env = swarm_env.parallel_env(scenario=shaken)
+    assert not np.array_equal(first_obs(env, 0), first_obs(env, 1))
+    assert np.array_equal(first_obs(env, 0), first_obs(env, 0))

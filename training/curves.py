@@ -30,7 +30,7 @@ def _read(path: Path) -> dict[str, list[float]]:
 
 
 def learning_curve_figure(
-    runs: Mapping[str, Path], out: Path, baselines: Mapping[str, Mapping[str, Mapping[str, float]]] | None = None
+    runs: Mapping[str, Path], out: Path, baselines: Mapping[str, Mapping[str, float]] | None = None
 ) -> Path:
     """Plot held-out evaluation metrics against training timesteps, one line per run.
 

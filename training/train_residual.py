@@ -6,7 +6,8 @@ by default, rewards) are normalised with ``VecNormalize``; the policy acts every
 evaluated on held-out seeds next to the LQR-I baselines (TensorBoard and
 ``learning_curve.csv``); checkpoints are written atomically and ``--resume`` continues the
 latest one. The output directory holds everything ``swarm-land eval --policy DIR`` needs:
-``model.zip``, ``vecnormalize.pkl`` and ``config.json``.
+``model.zip``, ``vecnormalize.pkl`` and ``config.json`` of the final policy, and the same
+for the best held-out evaluation so far in ``DIR/best`` (see :func:`selection_score`).
 
 Usage::
 
@@ -39,7 +40,7 @@ __all__ = ["add_arguments", "main", "run_from_args", "save_policy_dir", "train"]
 
 CURVE_FIELDS = (
     "timesteps", "wall_time_s", "episodes", "safe_touchdown_rate", "on_slot_rate", "landed_rate",
-    "landing_error_mean_m", "impact_energy_mean_j", "normal_speed_mean_mps",
+    "landing_error_mean_m", "impact_energy_mean_j", "normal_speed_mean_mps", "selection_score",
 )  # fmt: skip
 
 
@@ -129,7 +130,23 @@ def _evaluate(policy: Any, cfg: TrainConfig) -> dict[str, Any]:
     return result.summary
 
 
-def _curve_row(timesteps: int, wall: float, summary: dict[str, Any]) -> dict[str, Any]:
+def selection_score(summary: dict[str, Any], cfg: TrainConfig) -> float:
+    """The touchdown part of the training reward, per drone-episode, on the held-out seeds.
+
+    ``success * safe rate - (landing_error * mean error + impact_energy * mean energy /
+    energy_scale) * landed rate - failure * (1 - landed rate)``: what the reward asks for,
+    without the per-step shaping; the checkpoint that maximises it is kept as ``best/``.
+    """
+    w = cfg.rewards
+    landed = float(summary.get("landed_rate") or 0.0)
+    error = (summary.get("landing_error_m") or {}).get("mean") or 0.0
+    energy = (summary.get("impact_energy_j") or {}).get("mean") or 0.0
+    safe = float(summary.get("safe_touchdown_rate") or 0.0)
+    touchdown_cost = w.landing_error * error + w.impact_energy * energy / w.energy_scale
+    return w.success * safe - touchdown_cost * landed - w.failure * (1.0 - landed)
+
+
+def _curve_row(timesteps: int, wall: float, summary: dict[str, Any], cfg: TrainConfig) -> dict[str, Any]:
     def mean(key: str) -> float | None:
         stats = summary.get(key) or {}
         return stats.get("mean")
@@ -144,6 +161,7 @@ def _curve_row(timesteps: int, wall: float, summary: dict[str, Any]) -> dict[str
         "landing_error_mean_m": mean("landing_error_m"),
         "impact_energy_mean_j": mean("impact_energy_j"),
         "normal_speed_mean_mps": mean("normal_speed_mps"),
+        "selection_score": round(selection_score(summary, cfg), 6),
     }
 
 
@@ -198,9 +216,10 @@ def _callbacks(
             if n >= self.next_eval:
                 self.next_eval = n + cfg.eval_every
                 summary = _evaluate(_live_policy(self.model, venv, cfg), cfg)
-                row = _curve_row(n, time.time() - start_wall, summary)
+                row = _curve_row(n, time.time() - start_wall, summary, cfg)
                 curve.append(row)
                 _write_curve(out / "learning_curve.csv", curve)
+                _keep_if_best(out, self.model, venv, cfg, row)
                 for key, value in row.items():
                     if key not in ("timesteps", "wall_time_s") and value is not None:
                         self.logger.record(f"eval/{key}", float(value))
@@ -210,6 +229,25 @@ def _callbacks(
             return True
 
     return CallbackList([Progress(), Periodic()])
+
+
+def _keep_if_best(out: Path, model: Any, venv: Any, cfg: TrainConfig, row: dict[str, Any]) -> None:
+    """Save the policy as ``out/best`` when its held-out selection score beats the best so far."""
+    best = out / "best"
+    previous = (
+        json.loads((best / "config.json").read_text()).get("selection_score")
+        if (best / "config.json").is_file()
+        else None
+    )
+    if previous is not None and float(row["selection_score"]) <= float(previous):
+        return
+    extra = {
+        "timesteps_done": int(row["timesteps"]),
+        "train_wall_time_s": row["wall_time_s"],
+        "selection_score": row["selection_score"],
+    }
+    save_policy_dir(best, model, venv, cfg, extra)
+    shutil.copy2(out / "learning_curve.csv", best / "learning_curve.csv")
 
 
 def _checkpoint(out: Path, model: Any, venv: Any, cfg: TrainConfig) -> None:
@@ -277,8 +315,9 @@ def train(cfg: TrainConfig, out: Path, *, resume: bool = False, progress: bool =
         )  # fmt: skip
     wall = time.time() - start_wall
     final_summary = _evaluate(_live_policy(model, venv, cfg), cfg)
-    curve.append(_curve_row(int(model.num_timesteps), wall, final_summary))
+    curve.append(_curve_row(int(model.num_timesteps), wall, final_summary, cfg))
     _write_curve(out / "learning_curve.csv", curve)
+    _keep_if_best(out, model, venv, cfg, curve[-1])
     save_policy_dir(
         out, model, venv, cfg, {"timesteps_done": int(model.num_timesteps), "train_wall_time_s": round(wall, 1)}
     )

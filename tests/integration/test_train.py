@@ -40,6 +40,9 @@ def test_train_save_resume_load_evaluate(tmp_path, capsys):
     rows = (out / "learning_curve.csv").read_text().splitlines()
     assert rows[0].startswith("timesteps,") and len(rows) >= 3
     assert not list(out.rglob(".tmp-*")) and not list(out.rglob(".save-*"))
+    best = json.loads((out / "best" / "config.json").read_text())
+    scores = [float(r.split(",")[-1]) for r in rows[1:]]
+    assert best["selection_score"] == pytest.approx(max(scores))
 
     # resume continues from the latest checkpoint, to the new total
     assert main(["train", "--out", str(out), "--resume", "--no-progress", *TINY[:-2], "--set", "timesteps=2560",

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import inspect
 import os
 import platform
 import resource
@@ -312,9 +313,18 @@ def _has_module(name: str) -> bool:
 
 
 def bench_vec_env(
-    n_worlds: int = 1024, *, steps: int = 200, repeats: int = 5, scenario: str = "paper", seed: int = 0
+    n_worlds: int = 1024,
+    *,
+    steps: int = 200,
+    repeats: int = 5,
+    scenario: str = "paper",
+    seed: int = 0,
+    parallel: bool = False,
 ) -> dict[str, Any]:
     """Drone-steps/s of the SB3 vector env with uniform random actions in [-1, 1].
+
+    With ``parallel`` the env's simulator step and observations spread the worlds over
+    numba's threads (``SwarmVecEnv(parallel=True)``, all cores unless ``NUMBA_NUM_THREADS``).
 
     The actions come from ``default_rng(seed)``: a pool of eight batches drawn before timing
     and cycled, so the generator's cost is not in the figure. Each repeat re-seeds and resets
@@ -331,7 +341,7 @@ def bench_vec_env(
 
     with warnings.catch_warnings():  # SB3 warns that the env defines no render_mode
         warnings.simplefilter("ignore", UserWarning)
-        venv = SwarmVecEnv(scenario, n_worlds, seed=seed)
+        venv = SwarmVecEnv(scenario, n_worlds, seed=seed, parallel=parallel)
     pool = np.random.default_rng(seed).uniform(-1.0, 1.0, (8, venv.num_envs, 4)).astype(np.float32)
     venv.reset()
     venv.step(pool[0])  # warm-up
@@ -350,11 +360,19 @@ def bench_vec_env(
     return {
         "n_worlds": n_worlds,
         "num_envs": venv.num_envs,
+        "parallel": parallel,
+        "threads": _numba_threads() if parallel else 1,
         "drone_steps_per_s": best,
         "drone_steps_per_s_median": median,
         "steps_timed": steps,
         "repeats": repeats,
     }
+
+
+def _numba_threads() -> int:
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)
 
 
 # --------------------------------------------------------------- evaluation
@@ -370,11 +388,11 @@ def _evaluate_function() -> Callable[..., Any] | None:
 def bench_eval(episodes: int = 1000, *, repeats: int = 1, scenario: str = "paper", seed: int = 0) -> dict[str, Any]:
     """Episodes/s of the LQR-I baseline's evaluation over ``episodes`` episodes.
 
-    Uses ``baselines.evaluate.evaluate("lqri-paper", ...)`` (records and summary included)
-    when it exists; otherwise it times what that evaluation runs underneath,
-    ``SwarmSimulator(scenario, episodes, seed=seed).run()`` (all episodes as worlds of one
-    batch, each stepped until done; construction and reset included, no metrics table), and
-    says so in ``method``.
+    Uses ``baselines.evaluate.evaluate("lqri-paper", ...)`` (records and summary included,
+    its default thread pool, so not a one-core figure) when it exists; otherwise it times
+    what that evaluation runs underneath, ``SwarmSimulator(scenario, episodes, seed=seed).run()``
+    (all episodes as worlds of one batch, each stepped until done; construction and reset
+    included, no metrics table), and says so in ``method``.
 
     Returns:
         ``episodes``, ``episodes_per_s`` (best) and its median, ``seconds`` (best), ``repeats``, ``method``.
@@ -382,6 +400,8 @@ def bench_eval(episodes: int = 1000, *, repeats: int = 1, scenario: str = "paper
     evaluate = _evaluate_function()
     if evaluate is not None:
         method = "baselines.evaluate.evaluate('lqri-paper')"
+        if "workers" in inspect.signature(evaluate).parameters:
+            method += f", default workers (threads; {os.cpu_count()} cores here)"
 
         def run_n(n: int) -> None:
             evaluate("lqri-paper", scenario, n, seed)
@@ -493,12 +513,15 @@ def memory_simulator(
 ) -> dict[str, Any]:
     """RSS over ``steps`` steps of ``n_worlds`` worlds, resetting each world when it is done.
 
-    The worlds of ``paper`` land after about 5,900 steps, so 10^4 steps cover one reset of
-    every world. The warm-up is a tenth of the run.
+    The warm-up is a tenth of the run and ends with a reset of every world through the same
+    call the loop makes for finished worlds: the first reset of a batch raises the
+    allocator's high-water mark once (about 6 MB at 4096 worlds: glibc keeps the freed
+    temporaries for reuse), which is not growth. The worlds of ``paper`` land about 5,900
+    steps later, so 10^4 steps still cover one ordinary reset of every world after warm-up.
 
     Returns:
-        See :func:`_memory_summary`, plus ``n_worlds``, ``world_resets`` and, with ``trace``,
-        ``tracemalloc_top``.
+        See :func:`_memory_summary`, plus ``n_worlds``, ``world_resets`` (after warm-up) and,
+        with ``trace``, ``tracemalloc_top``.
     """
     from swarm_env.swarm.simulator import SwarmSimulator
 
@@ -512,14 +535,16 @@ def memory_simulator(
     for k in range(1, steps + 1):
         sim.step()
         ended = sim.done | sim.truncated
+        if k == warmup:
+            ended[:] = True
         if ended.any():
             count = int(ended.sum())
             sim.reset(seeds=np.arange(next_seed, next_seed + count), worlds=ended)
             next_seed += count
-            resets += count
+            resets += count if k > warmup else 0
         if k == warmup and trace:
             snapshot = _snapshot()
-        if k % sample_every == 0 or k == steps:
+        if k % sample_every == 0 or k in (warmup, steps):
             samples.append((k, rss_mb()))
     out = _memory_summary(samples, warmup, steps)
     out["n_worlds"] = n_worlds
@@ -534,14 +559,17 @@ def memory_simulator(
 def memory_vec_env(
     n_worlds: int = 1024, steps: int = 10_000, *, sample_every: int = 100, scenario: str = "paper", seed: int = 0
 ) -> dict[str, Any]:
-    """RSS over ``steps`` steps of the SB3 vector env with random actions (worlds reset themselves).
+    """RSS over the SB3 vector env with random actions: a warm-up, then ``steps`` steps.
 
     Covers what :func:`memory_simulator` does not: observations, rewards, the per-slot infos
-    and the automatic resets of worlds whose drones have ended. The warm-up is a tenth of the run.
+    and the env's own resets of worlds whose drones have all ended. The warm-up runs until the
+    env has reset its first world, and ten steps more (about 6,000 steps on ``paper``), so the
+    allocator's one-time high-water mark of that first reset is not counted as growth.
 
     Returns:
-        See :func:`_memory_summary`, plus ``n_worlds`` and ``episodes_ended`` (drone-episodes);
-        or ``{"skipped": reason}`` without Stable-Baselines3.
+        See :func:`_memory_summary` (``steps`` counts the warm-up too), plus ``n_worlds`` and
+        ``episodes_ended`` (drone-episodes after warm-up); or ``{"skipped": reason}`` without
+        Stable-Baselines3.
     """
     if not _has_module("stable_baselines3"):
         return {
@@ -556,14 +584,24 @@ def memory_vec_env(
         venv = SwarmVecEnv(scenario, n_worlds, seed=seed)
     pool = np.random.default_rng(seed).uniform(-1.0, 1.0, (8, venv.num_envs, 4)).astype(np.float32)
     venv.reset()
+    step_count = venv.task.sim.step_count  # read only: a world the env has reset is back at 0
+    k, warmup, limit = 0, 0, venv.max_steps + 10
+    while warmup == 0 or k < warmup:
+        k += 1
+        venv.step(pool[k % len(pool)])
+        if warmup == 0 and (np.any(step_count == 0) or k >= limit):
+            warmup = k + 10
+        if k % sample_every == 0:
+            samples.append((k, rss_mb()))
+    samples.append((k, rss_mb()))
     ended = 0
-    for k in range(1, steps + 1):
+    for k in range(warmup + 1, warmup + steps + 1):
         _, _, done, _ = venv.step(pool[k % len(pool)])
         ended += int(done.sum())
-        if k % sample_every == 0 or k == steps:
+        if k % sample_every == 0 or k == warmup + steps:
             samples.append((k, rss_mb()))
     venv.close()
-    out = _memory_summary(samples, max(1, steps // 10), steps)
+    out = _memory_summary(samples, warmup, warmup + steps)
     out["n_worlds"] = n_worlds
     out["episodes_ended"] = ended
     return out
@@ -652,6 +690,8 @@ def run_benchmarks(
     pz = bench_parallel_env(repeats=min(sizes.repeats, 3), max_cycles=sizes.pz_max_cycles)
     _say(progress, f"vector env: {sizes.vec_worlds} worlds, random actions")
     vec = bench_vec_env(sizes.vec_worlds, steps=sizes.vec_steps, repeats=sizes.repeats)
+    _say(progress, f"vector env: {sizes.vec_worlds} worlds, random actions, parallel=True")
+    vec_par = bench_vec_env(sizes.vec_worlds, steps=sizes.vec_steps, repeats=sizes.repeats, parallel=True)
     _say(progress, f"evaluation: {sizes.eval_episodes} paper episodes of the LQR-I baseline")
     ev = bench_eval(sizes.eval_episodes)
     _say(progress, f"memory: {sizes.mem_pz_steps} PettingZoo steps")
@@ -675,6 +715,8 @@ def run_benchmarks(
         "rk4": rk4,
         "parallel_env": pz,
         "vec_env": vec,
+        "vec_env_parallel": vec_par,
+        "vec_env_drone_steps_per_s_parallel": vec_par.get("drone_steps_per_s"),
         "eval": ev,
         "memory": {"parallel_env": mem_pz, "simulator": mem_sim},
         "machine": machine,
@@ -737,14 +779,17 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
         check = (check[0], "n/a (size)")
     note = f"{pz['episode_steps']} steps, zero residual"
     add("PettingZoo env, paper episode", pz["steps_per_s"], pz["steps_per_s_median"], "steps/s", check, note)
-    vec = report["vec_env"]
-    name = f"vector env, {vec['n_worlds']} worlds"
-    if "skipped" in vec:
-        add(name, None, None, "drone-steps/s", (TARGETS["vec_env"][3], "-"), vec["skipped"])
-    else:
-        check = _verdict("vec_env", vec["drone_steps_per_s"], vec["n_worlds"])
-        note = f"random actions, {vec['steps_timed']} steps x {vec['repeats']}"
-        add(name, vec["drone_steps_per_s"], vec["drone_steps_per_s_median"], "drone-steps/s", check, note)
+    for key in ("vec_env", "vec_env_parallel"):
+        vec = report.get(key)
+        if vec is None:
+            continue
+        name = f"vector env, {vec['n_worlds']} worlds" + (", parallel" if key == "vec_env_parallel" else "")
+        if "skipped" in vec:
+            add(name, None, None, "drone-steps/s", (TARGETS["vec_env"][3], "-"), vec["skipped"])
+        else:
+            check = _verdict("vec_env", vec["drone_steps_per_s"], vec["n_worlds"])
+            note = f"random actions, {vec['steps_timed']} steps x {vec['repeats']}, {vec.get('threads', 1)} thread(s)"
+            add(name, vec["drone_steps_per_s"], vec["drone_steps_per_s_median"], "drone-steps/s", check, note)
     ev = report["eval"]
     check = _verdict("eval", ev["episodes_per_s"], ev["episodes"])
     note = f"{ev['seconds']:.1f} s; {ev['method']}"

@@ -13,6 +13,7 @@ import math
 import numba as nb
 import numpy as np
 
+from swarm_env._numba import compile_twice
 from swarm_env.physics.deck import deck_point, surface_below
 from swarm_env.physics.quadrotor import body_to_inertial, load_state
 from swarm_env.swarm.kernel import formation_reference
@@ -64,7 +65,6 @@ OBS_LIMIT = 10.0
 _SCALES = np.array([1.0 / f[1] for f in OBS_FEATURES])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
 def observe_into(
     out: np.ndarray,  # (W, N, OBS_DIM) float32
     slot_distance: np.ndarray,  # (W, N) out: horizontal distance to the slot, m
@@ -86,9 +86,10 @@ def observe_into(
     """Fill the observations of the listed worlds (see :data:`OBS_FEATURES`) and each drone's
     horizontal distance to its slot in deck coordinates."""
     n_drones = state.shape[1]
-    f = np.empty(OBS_DIM)
-    vel = np.empty((n_drones, 3))  # inertial velocities, computed once per drone
-    for w in worlds:
+    for wi in nb.prange(worlds.shape[0]):  # a plain range unless compiled with parallel=True
+        w = worlds[wi]
+        f = np.empty(OBS_DIM)
+        vel = np.empty((n_drones, 3))  # inertial velocities, computed once per drone
         sw = state[w]
         pose = deck[w]
         if not features:
@@ -155,6 +156,9 @@ def observe_into(
                 v = f[k] * inv_scale[k]
                 v = 0.0 if v != v else v  # NaN -> 0; +-inf is clipped below
                 out[w, i, k] = min(max(v, -OBS_LIMIT), OBS_LIMIT)
+
+
+observe_into, observe_into_parallel = compile_twice(observe_into)
 
 
 def observation_scales() -> np.ndarray:

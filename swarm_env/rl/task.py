@@ -10,7 +10,7 @@ import numpy as np
 
 from swarm_env import _validate as v
 from swarm_env.rl.actions import ACTION_MODES, ActionConfig, to_simulator_inputs
-from swarm_env.rl.observations import OBS_DIM, observation_scales, observe_into
+from swarm_env.rl.observations import OBS_DIM, observation_scales, observe_into, observe_into_parallel
 from swarm_env.rl.rewards import RewardConfig, landing_rewards
 from swarm_env.swarm.lqri import LAWS
 from swarm_env.swarm.scenario import ScenarioConfig
@@ -29,6 +29,8 @@ class LandingTask:
         baseline: the LQR-I law under the residual modes, ``"paper"`` or ``"tracking"``.
         rewards: reward weights.
         actions: action scales.
+        parallel: spread the worlds over numba's threads in the simulator step and the
+            observations (identical results; see :class:`SwarmSimulator`).
     """
 
     def __init__(
@@ -40,12 +42,14 @@ class LandingTask:
         baseline: str = "paper",
         rewards: RewardConfig | None = None,
         actions: ActionConfig | None = None,
+        parallel: bool = False,
     ) -> None:
         self.action_mode = v.one_of("action_mode", action_mode, ACTION_MODES)
         self.baseline = v.one_of("baseline", baseline, LAWS)
         self.rewards = RewardConfig() if rewards is None else rewards
         self.actions = ActionConfig() if actions is None else actions
-        self.sim = SwarmSimulator(scenario, n_worlds, law=baseline)
+        self.sim = SwarmSimulator(scenario, n_worlds, law=baseline, parallel=parallel)
+        self._observe_kernel = observe_into_parallel if parallel else observe_into
         self.scenario = self.sim.scenario
         self.n_worlds, self.n_drones = self.sim.n_worlds, self.sim.n_drones
         self._inv_scale = observation_scales()
@@ -72,7 +76,7 @@ class LandingTask:
         if out is None:
             out = np.empty((self.n_worlds, self.n_drones, OBS_DIM), dtype=np.float32)
         idx = np.arange(self.n_worlds) if worlds is None else np.asarray(worlds, dtype=np.int64)
-        observe_into(
+        self._observe_kernel(
             out, self.slot_distance, sim.state, sim.deck, sim.altitude_filter, sim.time, sim.baseline_command,
             sim._parents, sim._offsets, sim.slots, self._levels,
             sim.u_trim[0], self.scenario.formation.landing_command_time, self._inv_scale, idx, features,

@@ -52,6 +52,7 @@ class SwarmVecEnv(VecEnv):
         seed: seed of the first reset.
         action_repeat: control steps each action is held for (the policy period is
             ``action_repeat * control_period``); rewards are summed over them.
+        parallel: spread the worlds over numba's threads (identical results).
     """
 
     def __init__(
@@ -66,10 +67,12 @@ class SwarmVecEnv(VecEnv):
         max_steps: int | None = None,
         seed: int | None = None,
         action_repeat: int = 1,
+        parallel: bool = False,
     ) -> None:
         self.task = LandingTask(
-            scenario, n_worlds, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions
-        )
+            scenario, n_worlds, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions,
+            parallel=parallel,
+        )  # fmt: skip
         self.n_worlds, self.n_drones = self.task.n_worlds, self.task.n_drones
         self.max_steps = self.task.scenario.max_steps if max_steps is None else int(max_steps)
         if self.max_steps < 1:

@@ -16,6 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
+from swarm_env._numba import compile_twice
 from swarm_env.physics.deck import deck_kinematics_into, deck_point, surface_below
 from swarm_env.physics.quadrotor import body_to_inertial, load_state, rk4, store_state
 
@@ -57,7 +58,6 @@ def formation_reference(
     return sw[p, 9] + offsets[i, 0], sw[p, 10] + offsets[i, 1], sw[p, 11] + offsets[i, 2]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
 def step_worlds(
     state: np.ndarray,  # (W, N, 12) in/out
     integ: np.ndarray,  # (W, N, 3) in/out
@@ -70,7 +70,7 @@ def step_worlds(
     command: np.ndarray,  # (W, N, 4) out: applied input
     baseline: np.ndarray,  # (W, N, 4) out: the LQR-I command before the residual
     reference: np.ndarray,  # (W, N, 4) out: position reference and yaw reference
-    deck: np.ndarray,  # (W, 14) out: deck pose at the end of the step
+    deck: np.ndarray,  # (W, 14) in/out: deck pose, advanced to the end of the step
     residual: np.ndarray,  # (W, N, 4) additive input, or the input itself when direct
     setpoint: np.ndarray,  # (W, N, 4) offsets (dx, dy, dz, dpsi) on the reference
     direct: bool,
@@ -94,15 +94,16 @@ def step_worlds(
     extent: np.ndarray,  # (4,)
     cparams: np.ndarray,  # (5,) safe distance, cos tilt limit, arena radius, ceiling, water level
 ) -> None:  # pragma: no cover - compiled
+    """Advance every active world by one control period (shapes in the comments above)."""
     n_worlds, n_drones = state.shape[0], state.shape[1]
     mass = consts[0]
     h = dt / substeps
-    pose = np.empty(14)
     filter_a = fparams[F_FILTER_A]
     tau_inv = (1.0 - filter_a) / dt  # ~ 1 / tau, for the filter's rate
-    for w in range(n_worlds):
+    for w in nb.prange(n_worlds):  # a plain range unless compiled with parallel=True
         if not active[w]:
             continue
+        pose = deck[w]  # the world's deck pose, advanced in place to the end of the step
         sw = state[w]
         t0 = step_count[w] * dt
         deck_kinematics_into(t0, deck_p0[w], deck_vel, waves[w], pose)
@@ -252,5 +253,8 @@ def step_worlds(
                         status[w, k] = FAILED
                         failure[w, k] = COLLISION
         step_count[w] += 1
-        for k in range(14):
-            deck[w, k] = pose[k]
+
+
+#: The step with the worlds spread over numba's threads; the same results as the serial one.
+#: The one-core step: the worlds one after another.
+step_worlds, step_worlds_parallel = compile_twice(step_worlds)

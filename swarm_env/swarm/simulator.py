@@ -53,6 +53,9 @@ class SwarmSimulator:
         n_worlds: number of worlds.
         law: LQR-I law, ``"paper"`` or ``"tracking"``; default the scenario's.
         seed: seed of the first reset (worlds get seeds ``seed, seed + 1, ...``).
+        parallel: spread the worlds of each step over numba's threads (``numba.prange``;
+            ``NUMBA_NUM_THREADS`` sets how many). The results are identical; the serial step
+            (default) is the one-core kernel, and the one to call from several Python threads.
 
     Attributes:
         state: (n_worlds, n_drones, 12) drone states, eq. (5) order.
@@ -75,8 +78,10 @@ class SwarmSimulator:
         *,
         law: str | None = None,
         seed: int | None = None,
+        parallel: bool = False,
     ) -> None:
         self.scenario = make_scenario(scenario)
+        self._step_kernel = kernel.step_worlds_parallel if parallel else kernel.step_worlds
         self.n_worlds = v.positive_int("n_worlds", n_worlds)
         self.law = v.one_of("law", self.scenario.controller.law if law is None else law, LAWS)
         sc = self.scenario
@@ -232,7 +237,7 @@ class SwarmSimulator:
         res = self._input("residual", residual)
         spt = self._input("setpoint", setpoint)
         act = self._all if active is None else np.ascontiguousarray(active, dtype=bool)
-        kernel.step_worlds(
+        self._step_kernel(
             self.state, self.integrators, self.altitude_filter, self.step_count, self.status, self.failure,
             self.touchdown, self._ride, self.command, self.baseline_command, self.reference, self.deck,
             res, spt, bool(direct), act,

@@ -374,3 +374,14 @@ def test_sac_learns_on_the_native_vec_env(one_torch_thread):
     assert model.replay_buffer.size() > 0
     # truncations are stored as time-outs, so SAC bootstraps through them
     assert model.replay_buffer.timeouts[: model.replay_buffer.size()].any()
+
+
+def test_parallel_vec_env_equals_serial():
+    rng = np.random.default_rng(1)
+    a = SwarmVecEnv("rough_sea", 3, seed=9)
+    b = SwarmVecEnv("rough_sea", 3, seed=9, parallel=True)
+    assert np.array_equal(a.reset(), b.reset())
+    for _ in range(60):
+        act = rng.uniform(-1, 1, (a.num_envs, 4)).astype(np.float32)
+        x, y = a.step(act), b.step(act)
+        assert all(np.array_equal(p, q) for p, q in zip(x[:3], y[:3], strict=True))

@@ -363,3 +363,17 @@ def test_energies_are_half_m_v_squared_and_m_g_z_summed() -> None:
     assert np.all(speed_squared.sum(axis=1) > 1.0)  # the swarm is moving
     np.testing.assert_allclose(ke, [0.5 * MASS * speed_squared[w].sum() for w in range(2)], rtol=1e-12)
     np.testing.assert_allclose(pe, [MASS * G * sim.state[w, :, Z].sum() for w in range(2)], rtol=1e-12)
+
+
+def test_parallel_step_equals_serial_step() -> None:
+    # the same source compiled with numba.prange over worlds: bit-identical results
+    rng = np.random.default_rng(0)
+    serial = SwarmSimulator("rough_sea", 8, seed=3)
+    parallel = SwarmSimulator("rough_sea", 8, seed=3, parallel=True)
+    for _ in range(400):
+        residual = rng.normal(0.0, 0.3, (8, 10, 4))
+        serial.step(residual)
+        parallel.step(residual)
+    np.testing.assert_array_equal(serial.state, parallel.state)
+    np.testing.assert_array_equal(serial.status, parallel.status)
+    np.testing.assert_array_equal(serial.touchdown, parallel.touchdown)

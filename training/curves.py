@@ -66,3 +66,45 @@ def learning_curve_figure(
     axes[0].legend(fontsize=8)
     save_figure_atomic(fig, out)
     return out
+
+
+def _baseline_values(results: Path) -> dict[str, dict[str, float]]:
+    """The LQR-I entries of a published ``results.json``, as reference lines."""
+    import json
+
+    data = json.loads(results.read_text())
+    out: dict[str, dict[str, float]] = {}
+    for entry in data["entries"]:
+        if str(entry["policy"]).startswith("lqri-"):
+            out[f"{entry['policy']} ({data['scenario']})"] = {
+                "safe_touchdown_rate": entry["safe_touchdown_rate"],
+                "landing_error_mean_m": entry["landing_error_m"]["mean"],
+                "impact_energy_mean_j": entry["impact_energy_j"]["mean"],
+            }
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m training.curves --run LABEL=DIR ... [--baselines results.json ...] --out PNG``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m training.curves", description=__doc__)
+    parser.add_argument("--run", action="append", required=True, metavar="LABEL=DIR", help="a training run directory")
+    parser.add_argument("--baselines", action="append", default=[], type=Path, metavar="RESULTS_JSON")
+    parser.add_argument("--out", required=True, type=Path)
+    args = parser.parse_args(argv)
+    runs = {}
+    for item in args.run:
+        label, sep, directory = item.partition("=")
+        if not sep:
+            parser.error(f"--run: expected LABEL=DIR, got {item!r}")
+        runs[label] = Path(directory) / "learning_curve.csv"
+    refs: dict[str, dict[str, float]] = {}
+    for path in args.baselines:
+        refs.update(_baseline_values(path))
+    print(f"wrote {learning_curve_figure(runs, args.out, refs)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -9,7 +9,6 @@ import gymnasium
 import numpy as np
 import pytest
 import supersuit as ss
-import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
@@ -24,15 +23,6 @@ ZEROS = np.zeros((N, 4), dtype=np.float32)
 
 # SB3's VecEnv asks every env for a render_mode; SuperSuit's vector envs do not answer, and SB3 warns.
 pytestmark = pytest.mark.filterwarnings("ignore:The `render_mode` attribute is not defined:UserWarning")
-
-
-@pytest.fixture
-def one_torch_thread():
-    """The networks here are tiny: one torch thread beats two on a shared two-core machine, by far."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def copies(venv) -> list[swarm_env.SwarmLandingEnv]:

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 from baselines.cli import main
 from baselines.evaluate import evaluate
@@ -23,11 +22,8 @@ TINY = [
 
 
 @pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+def _one_thread(one_torch_thread):
+    """Every test here trains a tiny network (see conftest.one_torch_thread)."""
 
 
 def test_train_save_resume_load_evaluate(tmp_path, capsys):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.vec_env import VecCheckNan, VecMonitor, VecNormalize
 
@@ -18,15 +17,6 @@ N = 10  # drones per world
 
 # SB3's VecEnv asks every env for a render_mode; the task has none and SB3 warns about it.
 pytestmark = pytest.mark.filterwarnings("ignore:The `render_mode` attribute is not defined:UserWarning")
-
-
-@pytest.fixture
-def one_torch_thread():
-    """The networks here are tiny: one torch thread beats two on a shared two-core machine, by far."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def make(n_worlds: int = 2, scenario: str = "rough_sea", **kwargs) -> SwarmVecEnv:

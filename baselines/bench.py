@@ -319,12 +319,12 @@ def bench_vec_env(
     repeats: int = 5,
     scenario: str = "paper",
     seed: int = 0,
-    parallel: bool = False,
+    parallel: bool | None = None,
 ) -> dict[str, Any]:
     """Drone-steps/s of the SB3 vector env with uniform random actions in [-1, 1].
 
-    With ``parallel`` the env's simulator step and observations spread the worlds over
-    numba's threads (``SwarmVecEnv(parallel=True)``, all cores unless ``NUMBA_NUM_THREADS``).
+    ``parallel`` is passed to ``SwarmVecEnv``: ``None`` (its default) steps 64 worlds or more
+    on numba's threads (all cores unless ``NUMBA_NUM_THREADS``), ``False`` on one core.
 
     The actions come from ``default_rng(seed)``: a pool of eight batches drawn before timing
     and cycled, so the generator's cost is not in the figure. Each repeat re-seeds and resets
@@ -360,8 +360,8 @@ def bench_vec_env(
     return {
         "n_worlds": n_worlds,
         "num_envs": venv.num_envs,
-        "parallel": parallel,
-        "threads": _numba_threads() if parallel else 1,
+        "parallel": venv.task.parallel,
+        "threads": _numba_threads() if venv.task.parallel else 1,
         "drone_steps_per_s": best,
         "drone_steps_per_s_median": median,
         "steps_timed": steps,
@@ -372,7 +372,7 @@ def bench_vec_env(
 def _numba_threads() -> int:
     import numba
 
-    return int(numba.config.NUMBA_NUM_THREADS)
+    return int(numba.get_num_threads())
 
 
 # --------------------------------------------------------------- evaluation
@@ -690,8 +690,8 @@ def run_benchmarks(
     pz = bench_parallel_env(repeats=min(sizes.repeats, 3), max_cycles=sizes.pz_max_cycles)
     _say(progress, f"vector env: {sizes.vec_worlds} worlds, random actions")
     vec = bench_vec_env(sizes.vec_worlds, steps=sizes.vec_steps, repeats=sizes.repeats)
-    _say(progress, f"vector env: {sizes.vec_worlds} worlds, random actions, parallel=True")
-    vec_par = bench_vec_env(sizes.vec_worlds, steps=sizes.vec_steps, repeats=sizes.repeats, parallel=True)
+    _say(progress, f"vector env: {sizes.vec_worlds} worlds, random actions, one core (parallel=False)")
+    vec_one = bench_vec_env(sizes.vec_worlds, steps=sizes.vec_steps, repeats=sizes.repeats, parallel=False)
     _say(progress, f"evaluation: {sizes.eval_episodes} paper episodes of the LQR-I baseline")
     ev = bench_eval(sizes.eval_episodes)
     _say(progress, f"memory: {sizes.mem_pz_steps} PettingZoo steps")
@@ -715,8 +715,8 @@ def run_benchmarks(
         "rk4": rk4,
         "parallel_env": pz,
         "vec_env": vec,
-        "vec_env_parallel": vec_par,
-        "vec_env_drone_steps_per_s_parallel": vec_par.get("drone_steps_per_s"),
+        "vec_env_one_core": vec_one,
+        "vec_env_drone_steps_per_s_one_core": vec_one.get("drone_steps_per_s"),
         "eval": ev,
         "memory": {"parallel_env": mem_pz, "simulator": mem_sim},
         "machine": machine,
@@ -779,11 +779,11 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
         check = (check[0], "n/a (size)")
     note = f"{pz['episode_steps']} steps, zero residual"
     add("PettingZoo env, paper episode", pz["steps_per_s"], pz["steps_per_s_median"], "steps/s", check, note)
-    for key in ("vec_env", "vec_env_parallel"):
+    for key in ("vec_env", "vec_env_one_core"):
         vec = report.get(key)
         if vec is None:
             continue
-        name = f"vector env, {vec['n_worlds']} worlds" + (", parallel" if key == "vec_env_parallel" else "")
+        name = f"vector env, {vec['n_worlds']} worlds" + (", one core" if key == "vec_env_one_core" else "")
         if "skipped" in vec:
             add(name, None, None, "drone-steps/s", (TARGETS["vec_env"][3], "-"), vec["skipped"])
         else:

@@ -49,6 +49,7 @@ class LandingTask:
         self.rewards = RewardConfig() if rewards is None else rewards
         self.actions = ActionConfig() if actions is None else actions
         self.sim = SwarmSimulator(scenario, n_worlds, law=baseline, parallel=parallel)
+        self.parallel = bool(parallel)
         self._observe_kernel = observe_into_parallel if parallel else observe_into
         self.scenario = self.sim.scenario
         self.n_worlds, self.n_drones = self.sim.n_worlds, self.sim.n_drones

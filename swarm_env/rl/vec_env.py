@@ -35,7 +35,10 @@ from swarm_env.rl.task import LandingTask
 from swarm_env.swarm.scenario import ScenarioConfig
 from swarm_env.swarm.simulator import FLYING, LANDED
 
-__all__ = ["SwarmVecEnv"]
+__all__ = ["PARALLEL_FROM_WORLDS", "SwarmVecEnv"]
+
+#: From this many worlds on, the vector env steps its worlds on numba's threads by default.
+PARALLEL_FROM_WORLDS = 64
 
 
 class SwarmVecEnv(VecEnv):
@@ -52,7 +55,8 @@ class SwarmVecEnv(VecEnv):
         seed: seed of the first reset.
         action_repeat: control steps each action is held for (the policy period is
             ``action_repeat * control_period``); rewards are summed over them.
-        parallel: spread the worlds over numba's threads (identical results).
+        parallel: spread the worlds over numba's threads (identical results); default
+            (``None``): when there are at least :data:`PARALLEL_FROM_WORLDS` worlds.
     """
 
     def __init__(
@@ -67,8 +71,10 @@ class SwarmVecEnv(VecEnv):
         max_steps: int | None = None,
         seed: int | None = None,
         action_repeat: int = 1,
-        parallel: bool = False,
+        parallel: bool | None = None,
     ) -> None:
+        if parallel is None:
+            parallel = n_worlds >= PARALLEL_FROM_WORLDS
         self.task = LandingTask(
             scenario, n_worlds, action_mode=action_mode, baseline=baseline, rewards=rewards, actions=actions,
             parallel=parallel,

@@ -100,6 +100,8 @@ def step_worlds(
     h = dt / substeps
     filter_a = fparams[F_FILTER_A]
     tau_inv = (1.0 - filter_a) / dt  # ~ 1 / tau, for the filter's rate
+    arena2 = cparams[C_ARENA] * cparams[C_ARENA]
+    tilt_fast = 2.0 * (1.0 - cparams[C_COS_TILT])
     for w in nb.prange(n_worlds):  # a plain range unless compiled with parallel=True
         if not active[w]:
             continue
@@ -212,12 +214,12 @@ def step_worlds(
                         failure[w, i] = WATER
                     elif (
                         # cos(t) cos(p) >= 1 - (t^2 + p^2) / 2: skip the trigonometry while far from the limit
-                        s[6] * s[6] + s[7] * s[7] > 2.0 * (1.0 - cparams[C_COS_TILT])
+                        s[6] * s[6] + s[7] * s[7] > tilt_fast
                         and math.cos(s[6]) * math.cos(s[7]) < cparams[C_COS_TILT]
                     ):
                         status[w, i] = FAILED
                         failure[w, i] = TILT_LIMIT
-                    elif math.hypot(s[9] - pose[0], s[10] - pose[1]) > cparams[C_ARENA] or s[11] > cparams[C_CEILING]:
+                    elif (s[9] - pose[0]) ** 2 + (s[10] - pose[1]) ** 2 > arena2 or s[11] > cparams[C_CEILING]:
                         status[w, i] = FAILED
                         failure[w, i] = OUT_OF_ARENA
                 if st == LANDED:

@@ -4,6 +4,7 @@ its held-out evaluation next to the LQR-I baselines.
 Usage::
 
     python -m training.publish --run runs/ppo-paper-setpoint --name paper --episodes 100
+    python -m training.publish --run runs/ppo-rough-setpoint-paper/best --name rough_sea
 
 writes ``training/pretrained/NAME/`` (``model.zip``, ``vecnormalize.pkl``, ``config.json``,
 ``learning_curve.csv``) and ``training/pretrained/NAME/results.json``: the summaries of the
@@ -42,15 +43,18 @@ def publish(run: Path, name: str, episodes: int = 100, root: Path = PRETRAINED_R
     Returns:
         The published directory.
     """
-    missing = [f for f in FILES if not (run / f).is_file()]
+    sources = {f: run / f for f in FILES}
+    if run.name == "best" and (run.parent / "learning_curve.csv").is_file():
+        sources["learning_curve.csv"] = run.parent / "learning_curve.csv"  # the whole run's curve
+    missing = [f for f, path in sources.items() if not path.is_file()]
     if missing:
         raise FileNotFoundError(f"run: expected {list(FILES)} in {run}, missing {missing}")
     dest = root / name
     tmp = root / f".{name}.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    for f in FILES:
-        shutil.copy2(run / f, tmp / f)
+    for f, path in sources.items():
+        shutil.copy2(path, tmp / f)
     config = json.loads((tmp / "config.json").read_text())
     seed = int(config["eval_seed"])
     scenario = str(config["scenario"])

@@ -79,7 +79,7 @@ class LandingTask:
         idx = np.arange(self.n_worlds) if worlds is None else np.asarray(worlds, dtype=np.int64)
         self._observe_kernel(
             out, self.slot_distance, sim.state, sim.deck, sim.altitude_filter, sim.time, sim.baseline_command,
-            sim._parents, sim._offsets, sim.slots, self._levels,
+            sim.parents, sim.offsets, sim.slots, self._levels,
             sim.u_trim[0], self.scenario.formation.landing_command_time, self._inv_scale, idx, features,
         )  # fmt: skip
         return out
@@ -87,7 +87,7 @@ class LandingTask:
     def reset(self, seeds: np.ndarray | int | None = None, worlds: np.ndarray | None = None) -> np.ndarray:
         """Reset worlds (all by default) and return fresh observations of all worlds."""
         self.sim.reset(seeds=seeds, worlds=worlds)
-        self.last_action[self.sim._world_indices(worlds)] = 0.0
+        self.last_action[self.sim.world_indices(worlds)] = 0.0
         return self.observe()
 
     def step(

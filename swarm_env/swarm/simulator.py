@@ -67,6 +67,8 @@ class SwarmSimulator:
         command: (n_worlds, n_drones, 4) input applied in the last step.
         baseline_command: (n_worlds, n_drones, 4) LQR-I command of the last step, before the residual.
         reference: (n_worlds, n_drones, 4) position reference (m) and yaw reference (rad) of the last step.
+        parents: (n_drones,) parent of each drone, -1 for the leader.
+        offsets: (n_drones, 3) offsets the followers keep to their parent under this law, m.
         deck: (n_worlds, 14) deck pose at the current time (``DECK_POSE_NAMES``).
         step_count: (n_worlds,) control steps since each world's reset.
     """
@@ -93,8 +95,8 @@ class SwarmSimulator:
         self.u_trim = hover_control(sc.quad)
         self.u_min, self.u_max = sc.controller.limits.bounds
         self._consts = sc.quad.constants_tuple
-        self._parents = sc.formation.parent_array
-        self._offsets = sc.formation.offsets_for(self.law)
+        self.parents = sc.formation.parent_array
+        self.offsets = sc.formation.offsets_for(self.law)
         self.slots = sc.formation.slots
         self.levels = sc.formation.levels
         self._fparams = np.array(
@@ -155,7 +157,7 @@ class SwarmSimulator:
                 the batch it runs in.
             worlds: indices (or a boolean mask) of the worlds to reset; default all.
         """
-        idx = self._world_indices(worlds)
+        idx = self.world_indices(worlds)
         if seeds is None:
             seeds = np.random.SeedSequence().generate_state(len(idx), dtype=np.uint32).astype(np.int64)
         elif np.ndim(seeds) == 0:
@@ -196,7 +198,8 @@ class SwarmSimulator:
         self.reference[idx] = 0.0
         self._refresh_deck(idx)
 
-    def _world_indices(self, worlds: np.ndarray | None) -> np.ndarray:
+    def world_indices(self, worlds: np.ndarray | None) -> np.ndarray:
+        """Indices of ``worlds`` (indices or a boolean mask; ``None``: all), checked."""
         if worlds is None:
             return np.arange(self.n_worlds)
         sel = np.asarray(worlds)
@@ -243,7 +246,7 @@ class SwarmSimulator:
             res, spt, bool(direct), act,
             self._consts, self.dt, self.scenario.physics_substeps, LAWS.index(self.law),
             self.gains.kp, self.gains.ki, self.u_trim, self.u_min, self.u_max,
-            self._parents, self._offsets, self.slots, self._fparams,
+            self.parents, self.offsets, self.slots, self._fparams,
             self._deck_p0, self._deck_vel, self._waves, self._extent, self._cparams,
         )  # fmt: skip
 
@@ -282,7 +285,7 @@ class SwarmSimulator:
         for i, name in enumerate(self.agents):
             td = self.touchdown[world, i]
             landed = bool(self.status[world, i] == LANDED)
-            parent = int(self._parents[i])
+            parent = int(self.parents[i])
             rec: list[float | None] = [float(x) for x in td] if landed else [None] * kernel.N_TD
             deck_xy = (float(td[kernel.TD_DECK_X]), float(td[kernel.TD_DECK_Y])) if landed else None
             out.append(

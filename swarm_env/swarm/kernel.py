@@ -214,8 +214,7 @@ def step_worlds(
                         failure[w, i] = WATER
                     elif (
                         # cos(t) cos(p) >= 1 - (t^2 + p^2) / 2: skip the trigonometry while far from the limit
-                        s[6] * s[6] + s[7] * s[7] > tilt_fast
-                        and math.cos(s[6]) * math.cos(s[7]) < cparams[C_COS_TILT]
+                        s[6] * s[6] + s[7] * s[7] > tilt_fast and math.cos(s[6]) * math.cos(s[7]) < cparams[C_COS_TILT]
                     ):
                         status[w, i] = FAILED
                         failure[w, i] = TILT_LIMIT

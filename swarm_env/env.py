@@ -18,7 +18,7 @@ from swarm_env.rl.observations import OBS_DIM, OBS_FEATURES, OBS_LIMIT
 from swarm_env.rl.rewards import REWARD_TERMS, RewardConfig
 from swarm_env.rl.task import LandingTask
 from swarm_env.swarm.scenario import ScenarioConfig
-from swarm_env.swarm.simulator import FAILED, FLYING, LANDED
+from swarm_env.swarm.simulator import FAILED, FLYING, LANDED, DroneOutcome
 
 __all__ = ["SwarmLandingEnv", "env", "parallel_env", "raw_env"]
 
@@ -205,6 +205,7 @@ class SwarmLandingEnv(ParallelEnv):
         self._cycles += 1
         status = task.sim.status[0]
         live = self.agents
+        outcomes: list[DroneOutcome] | None = None  # built once, when a drone ends
         observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
         reward_l = reward[0].tolist()
         terms_l = terms[0].tolist()
@@ -221,7 +222,8 @@ class SwarmLandingEnv(ParallelEnv):
                 "reward_terms": dict(zip(REWARD_TERMS, terms_l[i], strict=True)),
             }
             if ended or truncate:
-                info.update(self._metrics(i))
+                outcomes = task.sim.outcomes(0) if outcomes is None else outcomes
+                info.update(self._metrics(outcomes[i]))
             if truncations[a]:
                 info["TimeLimit.truncated"] = True
             infos[a] = info
@@ -260,23 +262,11 @@ class SwarmLandingEnv(ParallelEnv):
         out[[self._index[a] for a in live]] = stacked
         return out
 
-    def _metrics(self, i: int) -> dict[str, Any]:
-        sim = self._task.sim
-        o = sim.outcomes(0)[i]
-        failure = o.failure
-        if failure is None and sim.status[0, i] == FLYING:
-            failure = "timeout"
-        return {
-            "landed": o.landed,
-            "touchdown_time_s": o.touchdown_time_s,
-            "landing_error_m": o.landing_error_m,
-            "normal_speed_mps": o.normal_speed_mps,
-            "tangential_speed_mps": o.tangential_speed_mps,
-            "impact_energy_j": o.impact_energy_j,
-            "touchdown_deck_xy": o.touchdown_deck_xy,
-            "tilt_deg": o.tilt_deg,
-            "failure": failure,
-        }
+    def _metrics(self, outcome: DroneOutcome) -> dict[str, Any]:
+        metrics = outcome.landing_metrics()
+        if metrics["failure"] is None and not outcome.landed and outcome.id in self.agents:
+            metrics["failure"] = "timeout"  # still flying at max_cycles
+        return metrics
 
     def state(self) -> np.ndarray:
         """The global state (see the class docstring), float32."""

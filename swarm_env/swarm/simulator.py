@@ -10,6 +10,7 @@ world, the SB3 vector env a view of many.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from swarm_env.swarm.formation import agent_ids
 from swarm_env.swarm.lqri import LAWS, LQRIGains, bumpless_integrators, lqri_gains
 from swarm_env.swarm.scenario import FAILURE_REASONS, ScenarioConfig, make_scenario
 
-__all__ = ["FAILED", "FLYING", "LANDED", "DroneOutcome", "SwarmSimulator"]
+__all__ = ["FAILED", "FLYING", "LANDED", "LANDING_FIELDS", "DroneOutcome", "SwarmSimulator"]
 
 FLYING, LANDED, FAILED = kernel.FLYING, kernel.LANDED, kernel.FAILED
 
@@ -43,6 +44,17 @@ class DroneOutcome:
     touchdown_deck_xy: tuple[float, float] | None
     tilt_deg: float | None
     failure: str | None
+
+    def landing_metrics(self) -> dict[str, Any]:
+        """The landing fields (``landed`` ... ``failure``) by their ``metrics.json`` names."""
+        return {name: getattr(self, name) for name in LANDING_FIELDS}
+
+
+#: The per-drone landing fields of ``metrics.json`` and of an ended drone's ``infos``.
+LANDING_FIELDS = (
+    "landed", "touchdown_time_s", "landing_error_m", "normal_speed_mps", "tangential_speed_mps",
+    "impact_energy_j", "touchdown_deck_xy", "tilt_deg", "failure",
+)  # fmt: skip
 
 
 class SwarmSimulator:

@@ -57,13 +57,7 @@ class LandingTask:
         self._levels = self.sim.levels.astype(np.float64)
         self._thrust_max = float(self.sim.u_max[0])
         self.slot_distance = np.zeros((self.n_worlds, self.n_drones))
-        self.last_action = np.zeros((self.n_worlds, self.n_drones, 4), dtype=np.float32)
         self._scratch = np.empty((self.n_worlds, self.n_drones, OBS_DIM), dtype=np.float32)
-
-    @property
-    def observation_dim(self) -> int:
-        """Length of one drone's observation."""
-        return OBS_DIM
 
     def observe(
         self, worlds: np.ndarray | None = None, out: np.ndarray | None = None, *, features: bool = True
@@ -85,10 +79,10 @@ class LandingTask:
         return out
 
     def reset(self, seeds: np.ndarray | int | None = None, worlds: np.ndarray | None = None) -> np.ndarray:
-        """Reset worlds (all by default) and return fresh observations of all worlds."""
+        """Reset worlds (all by default); returns their fresh observations, (len(worlds), N, OBS_DIM)."""
         self.sim.reset(seeds=seeds, worlds=worlds)
-        self.last_action[self.sim.world_indices(worlds)] = 0.0
-        return self.observe()
+        idx = self.sim.world_indices(worlds)
+        return self.observe(worlds=idx)[idx]
 
     def step(
         self,
@@ -120,8 +114,7 @@ class LandingTask:
             flying_before &= np.asarray(active, dtype=bool)[:, None]
         residual, setpoint, direct = to_simulator_inputs(self.action_mode, a, self.actions, self._thrust_max)
         self.sim.step(residual, setpoint, direct=direct, active=active)
-        self.last_action[...] = a
-        obs = self.observe(features=observe) if observe else self.observe(out=self._scratch, features=False)
+        obs = self.observe() if observe else self.observe(out=self._scratch, features=False)
         reward, terms = landing_rewards(
             self.rewards,
             flying_before=flying_before,

@@ -172,7 +172,7 @@ class SwarmVecEnv(VecEnv):
             fresh = task.reset(seeds=self._take_seeds(worlds_done.size), worlds=worlds_done)
             self._ended[worlds_done] = False
             rows = (worlds_done[:, None] * self.n_drones + np.arange(self.n_drones)).reshape(-1)
-            out[rows] = fresh[worlds_done].reshape(-1, OBS_DIM)
+            out[rows] = fresh.reshape(-1, OBS_DIM)
         self._obs = out
         return out, total.reshape(-1), done.reshape(-1), infos
 

@@ -192,8 +192,9 @@ def _callbacks(
             self.bar = tqdm(total=cfg.timesteps, initial=self.model.num_timesteps, unit="step", disable=not progress)
 
         def _on_step(self) -> bool:
-            self.bar.n = self.model.num_timesteps
-            self.bar.refresh() if self.n_calls % 20 == 0 else None
+            if self.n_calls % 20 == 0:
+                self.bar.n = self.model.num_timesteps
+                self.bar.refresh()
             return True
 
         def _on_training_end(self) -> None:

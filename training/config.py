@@ -37,7 +37,8 @@ FIELD_KINDS: dict[str, str] = {
     "baseline": "str", "action_repeat": "int", "gamma": "float", "learning_rate": "float", "n_steps": "int",
     "batch_size": "int", "n_epochs": "int", "ent_coef": "float", "log_std_init": "float", "net_arch": "int list",
     "normalize_reward": "bool", "eval_every": "int", "eval_episodes": "int", "eval_seed": "int",
-    "checkpoint_every": "int", "torch_threads": "int", "rewards": "table", "actions": "actions table",
+    "checkpoint_every": "int", "torch_threads": "int", "curriculum_start": "float", "curriculum_timesteps": "int",
+    "rewards": "table", "actions": "actions table",
 }  # fmt: skip
 _EXPECTED = {
     "str": "a string",
@@ -111,6 +112,11 @@ class TrainConfig:
             are never training seeds (training uses far fewer than ``eval_seed - seed`` episodes).
         checkpoint_every: timesteps between checkpoints.
         torch_threads: threads torch may use.
+        curriculum_start: a curriculum: the width of the scenario's randomisation ranges at the
+            start of training, as a fraction of their full width (1: no curriculum; see
+            :meth:`~swarm_env.swarm.scenario.RandomisationConfig.narrowed`).
+        curriculum_timesteps: the ranges widen linearly to full over this many timesteps (at
+            each rollout's start); held-out evaluations always draw from the full ranges.
         rewards: reward weights.
         actions: action scales (an ``[actions]`` table: ``setpoint_scale``, ``residual_torque``...;
             default :class:`~swarm_env.rl.actions.ActionConfig`'s).
@@ -138,6 +144,8 @@ class TrainConfig:
     eval_seed: int = 1_000_000_000
     checkpoint_every: int = 200_000
     torch_threads: int = 1
+    curriculum_start: float = 1.0
+    curriculum_timesteps: int = 0
     rewards: RewardConfig = field(default_factory=RewardConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
 
@@ -155,6 +163,22 @@ class TrainConfig:
             make_scenario(self.scenario)  # a scenario file: its errors name the file and the key
         v.one_of("action_mode", self.action_mode, ACTION_MODES)
         v.one_of("baseline", self.baseline, LAWS)
+        v.in_range("curriculum_start", self.curriculum_start, 0.0, 1.0)
+        if not 0 <= self.curriculum_timesteps <= 10**12:
+            raise ConfigError(
+                f"curriculum_timesteps: expected an integer in [0, 10**12], got {self.curriculum_timesteps:,}"
+            )
+        if self.curriculum_start < 1.0:
+            if self.curriculum_timesteps == 0:
+                raise ConfigError(
+                    f"curriculum_timesteps: expected the timesteps over which the ranges widen (>= 1) with "
+                    f"curriculum_start = {self.curriculum_start}, got 0"
+                )
+            if not make_scenario(self.scenario).randomisation.domain:
+                raise ConfigError(
+                    f"curriculum_start: expected a scenario with domain randomisation ranges to widen, got "
+                    f"{self.scenario!r} (it draws none)"
+                )
         for name, high in INT_LIMITS.items():
             value = v.positive_int(name, getattr(self, name))
             if value > high:
@@ -181,6 +205,13 @@ class TrainConfig:
         if not self.net_arch or not all(0 < n <= 1_000_000 for n in self.net_arch):
             raise ConfigError(f"net_arch: expected layer sizes in [1, 1,000,000], got {list(self.net_arch)!r}")
         object.__setattr__(self, "net_arch", tuple(int(n) for n in self.net_arch))
+
+    def curriculum_fraction(self, timesteps: int) -> float:
+        """The width of the randomisation ranges after ``timesteps``, a fraction of the full width."""
+        if self.curriculum_start >= 1.0:
+            return 1.0
+        progress = min(1.0, max(0, timesteps) / self.curriculum_timesteps)
+        return self.curriculum_start + (1.0 - self.curriculum_start) * progress
 
     @property
     def task(self) -> TaskConfig:

@@ -219,7 +219,34 @@ def _callbacks(
                 on_evaluation(dict(row))  # after the checkpoint: a caller that stops here loses nothing
             return True
 
-    return CallbackList([Progress(), Periodic()])
+    class Curriculum(BaseCallback):
+        """Narrows the training worlds' randomisation to the curriculum's width at each rollout."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.full = cfg.task.scenario.randomisation
+            self.fraction: float | None = None
+
+        def _on_training_start(self) -> None:
+            self._apply()
+
+        def _on_rollout_start(self) -> None:
+            self._apply()
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _apply(self) -> None:
+            fraction = round(cfg.curriculum_fraction(self.model.num_timesteps), 3)
+            if fraction != self.fraction:
+                self.fraction = fraction
+                venv.env_method("set_randomisation", self.full.narrowed(fraction), indices=[0])
+                self.logger.record("train/curriculum_fraction", fraction)
+
+    callbacks = [Progress(), Periodic()]
+    if cfg.curriculum_start < 1.0:
+        callbacks.append(Curriculum())
+    return CallbackList(callbacks)
 
 
 def _start(cfg: TrainConfig, out: Path, resume: bool, log: Callable[[str], None]) -> tuple[Any, Any, list, float]:

@@ -20,7 +20,7 @@ from swarm_env.rl.actions import ACTION_MODES, N_ACTIONS, ActionConfig, ActionMo
 from swarm_env.rl.observations import OBS_DIM, observation_scales, observe_into, observe_into_parallel
 from swarm_env.rl.rewards import RewardConfig, landing_rewards
 from swarm_env.swarm.lqri import LAWS, Law
-from swarm_env.swarm.scenario import ScenarioConfig, make_scenario
+from swarm_env.swarm.scenario import RandomisationConfig, ScenarioConfig, make_scenario
 from swarm_env.swarm.simulator import FLYING, SwarmSimulator
 
 __all__ = ["TASK_KEYS", "LandingTask", "SimulatorInputs", "TaskConfig"]
@@ -155,6 +155,11 @@ class LandingTask:
         self.slot_distance = np.zeros((self.n_worlds, self.n_drones))
         self._scratch = np.empty((self.n_worlds, self.n_drones, OBS_DIM), dtype=np.float32)
         self._no_input = SimulatorInputs(None, None, False)
+
+    def set_randomisation(self, randomisation: RandomisationConfig) -> None:
+        """Draw later resets' episodes from ``randomisation`` (see :meth:`SwarmSimulator.set_randomisation`)."""
+        self.sim.set_randomisation(randomisation)
+        self.scenario = self.sim.scenario
 
     def observe(
         self, worlds: np.ndarray | None = None, out: np.ndarray | None = None, *, features: bool = True

@@ -69,6 +69,15 @@ class ContactConfig:
         v.positive("ceiling", self.ceiling)
 
 
+#: The ranges of how rough an episode is: a curriculum widens them from their low end.
+_ROUGHNESS_RANGES = ("sea_state", "ship_speed_mps", "wind_speed_factor", "sensor_noise_factor", "link_loss")
+#: The ranges a curriculum widens about their middle.
+_CENTRED_RANGES = (
+    "wave_heading_deg", "course_deg", "wind_direction_deg", "rotor_time_constant_factor", "rotor_thrust_factor",
+    "mass_factor", "inertia_factor",
+)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class RandomisationConfig:
     """Per-episode draws from the episode's seed: initial perturbations and domain randomisation.
@@ -150,6 +159,40 @@ class RandomisationConfig:
         for level in turbulence:
             v.one_of("turbulence", level, ("none", "light", "moderate", "severe"))
         object.__setattr__(self, "turbulence", turbulence)
+
+    def narrowed(self, fraction: float) -> RandomisationConfig:
+        """These ranges narrowed to ``fraction`` of their width: a curriculum's stage.
+
+        The ranges of how rough an episode is (sea state, ship speed, wind speed factor, sensor
+        noise factor, link delay and loss) keep their low, mild end and reach ``fraction`` of the
+        way to their high end; the others (headings, course, wind direction, rotor, mass and inertia
+        factors) shrink about their middle; the turbulence levels keep the first
+        ``ceil(fraction * len)`` (list them mildest first). The initial perturbations stay.
+        ``fraction = 1`` gives these ranges unchanged; ``0`` the mildest point of each.
+
+        Raises:
+            ConfigError: for a fraction outside [0, 1].
+        """
+        f = v.in_range("fraction", fraction, 0.0, 1.0)
+        if f == 1.0:
+            return self
+        changes: dict[str, Any] = {}
+        for name in _ROUGHNESS_RANGES + _CENTRED_RANGES:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            lo, hi = value
+            if name in _ROUGHNESS_RANGES:
+                changes[name] = (lo, lo + f * (hi - lo))
+            else:
+                mid, half = 0.5 * (lo + hi), 0.5 * f * (hi - lo)
+                changes[name] = (mid - half, mid + half)
+        if self.link_delay_steps is not None:
+            lo_d, hi_d = self.link_delay_steps
+            changes["link_delay_steps"] = (lo_d, lo_d + math.floor(f * (hi_d - lo_d) + 1e-9))
+        if self.turbulence:
+            changes["turbulence"] = self.turbulence[: max(1, math.ceil(f * len(self.turbulence) - 1e-9))]
+        return dataclasses.replace(self, **changes)
 
     @property
     def domain(self) -> bool:

@@ -17,12 +17,12 @@ import numpy as np
 from swarm_env import validation as v
 from swarm_env.physics.quadrotor import N_CONTROLS, hover_control, linear_model
 from swarm_env.swarm import kernel
-from swarm_env.swarm.bundles import StepInputs, check_bundles
+from swarm_env.swarm.bundles import StepInputs, WorldArrays, check_bundles
 from swarm_env.swarm.episode import start_episode
 from swarm_env.swarm.formation import agent_ids
 from swarm_env.swarm.lqri import LAWS, LQRIGains, bumpless_integrators, lqri_gains
 from swarm_env.swarm.outcomes import DroneOutcome, OutcomeRecords, Status, outcome_records
-from swarm_env.swarm.scenario import ScenarioConfig, make_scenario
+from swarm_env.swarm.scenario import RandomisationConfig, ScenarioConfig, make_scenario
 from swarm_env.swarm.seeding import MAX_SEED, fresh_seed, validate_seed
 from swarm_env.swarm.setup import empty_world, step_params
 
@@ -169,7 +169,10 @@ class SwarmSimulator:
             if ep.deck_sensing is not None:
                 wa.deck_ring[w], wa.deck_measured[w], wa.deck_bias[w] = ep.deck_sensing
             if ep.link is not None:
-                wa.link_history[w], wa.link_received[w], wa.link_delays[w] = ep.link
+                history, wa.link_received[w], wa.link_delays[w] = ep.link
+                # a fresh history repeats the initial positions: it fills a ring as long as the
+                # scenario's longest delay, also for an episode drawn from a narrower range
+                wa.link_history[w] = history[:, :1, :]
             wa.quad[w], wa.rotor_limits[w], wa.link_loss[w] = ep.quad, ep.rotor_limits, ep.link_loss
             wa.sensor_channels[w], wa.deck_channels[w] = ep.sensor_channels, ep.deck_channels
             self.seeds[w] = seeds[j]
@@ -279,6 +282,32 @@ class SwarmSimulator:
             self._entry = self._step_kernel.overloads[signature].entry_point  # type: ignore[union-attr]
             return
         self._entry(self.world, self.params, inputs)
+
+    def set_randomisation(self, randomisation: RandomisationConfig) -> None:
+        """Draw the episodes of later resets from ``randomisation`` (a curriculum's next stage).
+
+        Worlds in flight keep their episode; the scenario is otherwise unchanged.
+
+        Raises:
+            TypeError: for anything but a :class:`RandomisationConfig`.
+            ConfigError: for draws the scenario cannot take (a model they change that is off).
+            ValueError: for draws that do not fit the arrays this simulator allocated (a longer
+                link delay than its scenario's).
+        """
+        if not isinstance(randomisation, RandomisationConfig):
+            raise TypeError(f"randomisation: expected a RandomisationConfig, got {type(randomisation).__name__}")
+        new = self.scenario.replace(randomisation=randomisation)
+        have, need = self.world, empty_world(new, 1)
+        for name, a, b in zip(WorldArrays._fields, have, need, strict=True):
+            fits = b.shape[1:] == a.shape[1:] or (
+                name == "link_history" and b.shape[1::2] == a.shape[1::2] and b.shape[2] <= a.shape[2]
+            )
+            if not fits:
+                raise ValueError(
+                    f"randomisation: expected draws that fit this simulator's {name} arrays {a.shape[1:]}, "
+                    f"got draws needing {b.shape[1:]} (make a new simulator for them)"
+                )
+        self.scenario = new
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

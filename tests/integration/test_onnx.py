@@ -25,6 +25,7 @@ from baselines.statistics import STAT_METRICS
 from swarm_env.errors import ConfigError
 from swarm_env.rl import spaces
 from swarm_env.rl.task import LandingTask, TaskConfig
+from swarm_env.swarm.scenario import make_scenario
 from swarm_land.cli import main
 from training.export import check_observations, export_onnx, max_action_difference
 from training.pretrained import pretrained_names
@@ -65,6 +66,11 @@ def test_export_matches_sb3_on_10000_observations(shipped: tuple[SB3Policy, Path
 def test_the_two_evaluations_give_the_same_summary(shipped: tuple[SB3Policy, Path]) -> None:
     policy, path = shipped
     scenario = policy.trained_scenario
+    if make_scenario(scenario).wind.enabled:
+        # in turbulence, actions that differ by 1e-6 part trajectories over a 90 s episode as
+        # any perturbation would (a collision sooner or later): the step-for-step comparison
+        # runs in still air, on rough_sea
+        scenario = "rough_sea"
     onnx = ONNXPolicy(path, name=policy.name)
     a = evaluate(policy, scenario, 3, 0, workers=1).summary
     b = evaluate(onnx, scenario, 3, 0, workers=1).summary

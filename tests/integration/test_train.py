@@ -114,3 +114,33 @@ def test_bad_training_input_is_named(tmp_path, capsys):
         TrainConfig(eval_seed=5)
     assert main(["train", "--out", str(tmp_path / "x"), "--set", "n_worlds=0"]) == 2
     assert "n_worlds" in capsys.readouterr().err
+
+
+def test_a_curriculum_widens_the_training_ranges_rollout_by_rollout(tmp_path, monkeypatch):
+    from swarm_env.swarm.simulator import SwarmSimulator
+
+    scenario = tmp_path / "randomised.toml"
+    scenario.write_text('base = "sea_state_4"\n[randomisation]\nsea_state = [3.0, 6.0]\nmass_factor = [0.9, 1.1]\n')
+    stages: list[tuple[float, float]] = []
+    original = SwarmSimulator.set_randomisation
+
+    def recording(self, randomisation):
+        stages.append(randomisation.sea_state)
+        original(self, randomisation)
+
+    monkeypatch.setattr(SwarmSimulator, "set_randomisation", recording)
+    cfg = load_config(
+        None, [*(item for item in TINY if item != "--set"), f"scenario={scenario}", "curriculum_start=0.0",
+               "curriculum_timesteps=1280", "eval_every=100000", "checkpoint_every=100000"],
+    )  # fmt: skip
+    train(cfg, tmp_path / "run", progress=False)
+    # two rollouts of 64 steps x 10 slots: the mildest point, then half the sea-state range
+    assert stages == [(3.0, 3.0), (3.0, 4.5)]
+    with pytest.raises(ConfigError, match="curriculum_timesteps: expected the timesteps"):
+        load_config(None, [f"scenario={scenario}", "curriculum_start=0.5"])
+    with pytest.raises(ConfigError, match="curriculum_start: expected a scenario with domain randomisation"):
+        load_config(None, ["curriculum_start=0.5", "curriculum_timesteps=100"])
+    with pytest.raises(ConfigError, match=r"curriculum_start: expected a value in \[0.0, 1.0\], got 2.0"):
+        load_config(None, ["curriculum_start=2.0"])
+    staged = TrainConfig(curriculum_start=0.2, curriculum_timesteps=10, scenario=str(scenario))
+    assert staged.curriculum_fraction(5) == pytest.approx(0.6) and staged.curriculum_fraction(50) == 1.0

@@ -121,3 +121,35 @@ def test_a_swarm_that_starts_with_the_deck_flies_at_its_velocity_trimmed_in_the_
     at_rest = start_episode(make_scenario("rough_sea"), 5, np.zeros((10, 3)), np.array(sc.formation.parents))
     assert make_scenario("rough_sea").formation.start_with_deck is False
     assert np.all(np.abs(at_rest.state[:, 0:3]) < 0.5)  # only the preset's 0.1 m/s perturbation
+
+
+def test_a_curriculum_stage_narrows_roughness_from_the_mild_end_and_the_rest_about_the_middle() -> None:
+    half = FULL.narrowed(0.5)
+    assert half.sea_state == (3.0, 4.5) and half.ship_speed_mps == (0.0, 1.5)
+    assert half.wind_speed_factor == pytest.approx((0.7, 1.0)) and half.link_loss == pytest.approx((0.0, 0.025))
+    assert half.sensor_noise_factor == pytest.approx((0.5, 1.25))
+    assert half.wave_heading_deg == (90.0, 270.0) and half.course_deg == (90.0, 270.0)
+    assert half.wind_direction_deg == (150.0, 210.0) and half.mass_factor == pytest.approx((0.95, 1.05))
+    assert half.link_delay_steps == (1, 4) and half.turbulence == ("light", "moderate")
+    mildest = FULL.narrowed(0.0)
+    assert mildest.sea_state == (3.0, 3.0) and mildest.turbulence == ("light",) and mildest.link_delay_steps == (1, 1)
+    assert mildest.inertia_factor == (1.0, 1.0) and mildest.course_deg == (180.0, 180.0)
+    assert FULL.narrowed(1.0) == FULL
+    with pytest.raises(ConfigError, match=r"fraction: expected a value in \[0.0, 1.0\], got 1.5"):
+        FULL.narrowed(1.5)
+
+
+def test_a_simulator_draws_later_resets_from_a_new_stage_and_refuses_draws_that_do_not_fit() -> None:
+    sim = SwarmSimulator(SC, 4, seed=100)
+    sim.set_randomisation(FULL.narrowed(0.0))
+    sim.reset(seeds=100)
+    # the mildest point: nominal mass, the sea state 3 of Bales' table on every world
+    assert np.allclose(sim.world.quad[:, 0], BASE.quad.mass)
+    assert sim.scenario.randomisation.sea_state == (3.0, 3.0)
+    sim.set_randomisation(FULL)
+    sim.reset(seeds=100)
+    assert np.array_equal(sim.world.quad, SwarmSimulator(SC, 4, seed=100).world.quad)
+    with pytest.raises(ValueError, match="link_history"):
+        sim.set_randomisation(dataclasses.replace(FULL, link_delay_steps=(1, 20)))
+    with pytest.raises(TypeError, match="expected a RandomisationConfig"):
+        sim.set_randomisation({"sea_state": (3.0, 4.0)})  # type: ignore[arg-type]

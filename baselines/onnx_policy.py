@@ -157,6 +157,7 @@ class ONNXPolicy(Policy):
         self.baseline = task.baseline.value
         self.action_repeat = task.action_repeat
         self.actions = task.actions
+        self.lqri_q_diagonal = task.lqri_q_diagonal
         self.needs_observations = True
         self.session = onnxruntime_session(model)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()

@@ -81,8 +81,11 @@ class Policy(abc.ABC):
             skips computing observations, passes a zero array and may call the policy from
             several threads at once (such a policy must keep no per-world state).
         actions: the action scales the policy was trained with.
+        lqri_q_diagonal: the LQR-I design's Q diagonal under the policy's actions, when it
+            is not the scenario's (see :class:`~swarm_env.rl.task.TaskConfig`); ``None``: the scenario's.
     """
 
+    lqri_q_diagonal: tuple[float, ...] | None = None
     name: str
     action_mode: str
     baseline: str
@@ -101,6 +104,7 @@ class Policy(abc.ABC):
             baseline=self.baseline,  # type: ignore[arg-type]
             action_repeat=int(self.action_repeat),
             actions=self.actions,
+            lqri_q_diagonal=self.lqri_q_diagonal,
         )
 
     @abc.abstractmethod
@@ -116,12 +120,15 @@ class Policy(abc.ABC):
 
     def describe(self) -> dict[str, Any]:
         """What the policy is, for ``summary.json``: kind, action mode, law, action repeat."""
-        return {
+        info = {
             "kind": type(self).__name__,
             "action_mode": self.action_mode,
             "baseline": self.baseline,
             "action_repeat": self.action_repeat,
         }
+        if self.lqri_q_diagonal is not None:
+            info["lqri_q_diagonal"] = list(self.lqri_q_diagonal)
+        return info
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r})"
@@ -210,6 +217,7 @@ class SB3Policy(Policy):
         self.baseline = task.baseline.value
         self.action_repeat = task.action_repeat
         self.actions = task.actions
+        self.lqri_q_diagonal = task.lqri_q_diagonal
         self.needs_observations = True
         self.model = load_model(self.algo, path / "model.zip")
         self.vecnormalize = load_vecnormalize(path / "vecnormalize.pkl")

@@ -144,6 +144,7 @@ class RLlibPolicy(Policy):
         self.action_mode, self.baseline = task.action_mode.value, task.baseline.value
         self.action_repeat = task.action_repeat
         self.actions = task.actions
+        self.lqri_q_diagonal = task.lqri_q_diagonal
         self.needs_observations = True
         self.modules = _read_layers(path / "policy.npz", self.config)
         self._set_mapping(self.config["modules"], path / "config.json")

@@ -25,7 +25,7 @@ from swarm_env.errors import ConfigError
 from swarm_env.rl.actions import ACTION_MODES, ActionConfig
 from swarm_env.rl.rewards import RewardConfig
 from swarm_env.rl.task import TaskConfig
-from swarm_env.swarm.lqri import LAWS
+from swarm_env.swarm.lqri import LAWS, LQRIConfig
 from swarm_env.swarm.scenario import make_scenario, scenario_names
 from swarm_env.swarm.seeding import MAX_SEED, validate_seed
 
@@ -38,7 +38,7 @@ FIELD_KINDS: dict[str, str] = {
     "batch_size": "int", "n_epochs": "int", "ent_coef": "float", "log_std_init": "float", "net_arch": "int list",
     "normalize_reward": "bool", "eval_every": "int", "eval_episodes": "int", "eval_seed": "int",
     "checkpoint_every": "int", "torch_threads": "int", "curriculum_start": "float", "curriculum_timesteps": "int",
-    "rewards": "table", "actions": "actions table",
+    "rewards": "table", "actions": "actions table", "lqri_q_diagonal": "q",
 }  # fmt: skip
 _EXPECTED = {
     "str": "a string",
@@ -48,6 +48,7 @@ _EXPECTED = {
     "int list": "a list of integers such as [128, 128]",
     "table": "a table of reward weights such as {success = 5.0}",
     "actions table": "a table of action scales such as {setpoint_scale = [5.0, 5.0, 2.0, 0.5]}",
+    "q": "a list of the 15 diagonal weights of the LQR-I's Q such as [0.0885, ...]",
 }
 #: The largest value of each integer field (beyond it a run would not fit in memory or time).
 INT_LIMITS: dict[str, int] = {
@@ -74,6 +75,10 @@ def _kind_ok(kind: str, value: Any) -> bool:
         return isinstance(value, tuple) and all(_is_int(n) for n in value)
     if kind == "actions table":
         return isinstance(value, ActionConfig)
+    if kind == "q":
+        return value is None or (
+            isinstance(value, tuple) and all(_is_int(x) or isinstance(x, (float, np.floating)) for x in value)
+        )
     return isinstance(value, RewardConfig)
 
 
@@ -118,6 +123,9 @@ class TrainConfig:
         curriculum_timesteps: the ranges widen linearly to full over this many timesteps (at
             each rollout's start); held-out evaluations always draw from the full ranges.
         rewards: reward weights.
+        lqri_q_diagonal: the LQR-I design under the actions, its Q's 15 diagonal weights
+            (``None``: the scenario's; see :class:`~swarm_env.rl.task.TaskConfig`). The trained
+            policy carries it into every evaluation.
         actions: action scales (an ``[actions]`` table: ``setpoint_scale``, ``residual_torque``...;
             default :class:`~swarm_env.rl.actions.ActionConfig`'s).
     """
@@ -148,8 +156,11 @@ class TrainConfig:
     curriculum_timesteps: int = 0
     rewards: RewardConfig = field(default_factory=RewardConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
+    lqri_q_diagonal: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
+        if isinstance(self.lqri_q_diagonal, list):
+            object.__setattr__(self, "lqri_q_diagonal", tuple(self.lqri_q_diagonal))
         for f in dataclasses.fields(self):
             _check_kind(f.name, getattr(self, f.name))
             if FIELD_KINDS[f.name] == "float":
@@ -205,6 +216,12 @@ class TrainConfig:
         if not self.net_arch or not all(0 < n <= 1_000_000 for n in self.net_arch):
             raise ConfigError(f"net_arch: expected layer sizes in [1, 1,000,000], got {list(self.net_arch)!r}")
         object.__setattr__(self, "net_arch", tuple(int(n) for n in self.net_arch))
+        if self.lqri_q_diagonal is not None:
+            try:
+                LQRIConfig(q_diagonal=self.lqri_q_diagonal)
+            except ConfigError as exc:
+                raise ConfigError(f"lqri_{exc}") from None
+            object.__setattr__(self, "lqri_q_diagonal", tuple(float(x) for x in self.lqri_q_diagonal))
 
     def curriculum_fraction(self, timesteps: int) -> float:
         """The width of the randomisation ranges after ``timesteps``, a fraction of the full width."""
@@ -223,6 +240,7 @@ class TrainConfig:
             action_repeat=self.action_repeat,
             rewards=self.rewards,
             actions=self.actions,
+            lqri_q_diagonal=self.lqri_q_diagonal,
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -231,6 +249,7 @@ class TrainConfig:
         d["net_arch"] = list(self.net_arch)
         d["rewards"] = self.rewards.to_dict()
         d["actions"] = dataclasses.asdict(self.actions)
+        d["lqri_q_diagonal"] = None if self.lqri_q_diagonal is None else list(self.lqri_q_diagonal)
         return d
 
     @classmethod

@@ -110,6 +110,7 @@ def _live_policy(model: Any, venv: Any, cfg: TrainConfig) -> Any:
             self.action_repeat = task.action_repeat
             self.needs_observations = True
             self.actions = task.actions
+            self.lqri_q_diagonal = task.lqri_q_diagonal
 
         def act(self, obs: np.ndarray) -> np.ndarray:
             flat = obs.reshape(-1, obs.shape[-1])

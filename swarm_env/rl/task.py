@@ -19,14 +19,14 @@ from swarm_env.errors import ConfigError
 from swarm_env.rl.actions import ACTION_MODES, N_ACTIONS, ActionConfig, ActionMode, to_simulator_inputs
 from swarm_env.rl.observations import OBS_DIM, observation_scales, observe_into, observe_into_parallel
 from swarm_env.rl.rewards import RewardConfig, landing_rewards
-from swarm_env.swarm.lqri import LAWS, Law
+from swarm_env.swarm.lqri import LAWS, Law, LQRIConfig
 from swarm_env.swarm.scenario import RandomisationConfig, ScenarioConfig, make_scenario
 from swarm_env.swarm.simulator import FLYING, SwarmSimulator
 
 __all__ = ["TASK_KEYS", "LandingTask", "SimulatorInputs", "TaskConfig"]
 
 #: The keys of :meth:`TaskConfig.to_dict` (and of a trained policy's ``config.json`` that make its task).
-TASK_KEYS = ("scenario", "action_mode", "baseline", "action_repeat", "rewards", "actions")
+TASK_KEYS = ("scenario", "action_mode", "baseline", "action_repeat", "rewards", "actions", "lqri_q_diagonal")
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,10 @@ class TaskConfig:
         action_repeat: control steps each action is held for (policy period = this * control period).
         rewards: reward weights and the safe-touchdown thresholds.
         actions: action scales.
+        lqri_q_diagonal: the 15 diagonal weights of the LQR-I design's Q under the actions
+            (``None``: the scenario's, the appendix's in every preset). A policy trained on
+            another design carries it: wherever it is evaluated, the LQR-I under it is the one
+            it was trained on, so its zero action is that LQR-I.
     """
 
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
@@ -48,6 +52,7 @@ class TaskConfig:
     action_repeat: int = 1
     rewards: RewardConfig = field(default_factory=RewardConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
+    lqri_q_diagonal: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         scenario: Any = self.scenario
@@ -66,6 +71,20 @@ class TaskConfig:
         for name, kind in (("rewards", RewardConfig), ("actions", ActionConfig)):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: expected a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.lqri_q_diagonal is not None:
+            try:
+                q = LQRIConfig(q_diagonal=self.lqri_q_diagonal).q_diagonal
+            except ConfigError as exc:
+                raise ConfigError(f"lqri_{exc}") from None
+            object.__setattr__(self, "lqri_q_diagonal", tuple(float(x) for x in q))
+
+    @property
+    def simulated_scenario(self) -> ScenarioConfig:
+        """The scenario with this task's LQR-I design (:attr:`lqri_q_diagonal`, when set)."""
+        if self.lqri_q_diagonal is None:
+            return self.scenario
+        controller = dataclasses.replace(self.scenario.controller, q_diagonal=self.lqri_q_diagonal)
+        return self.scenario.replace(controller=controller)
 
     def replace(self, **changes: Any) -> TaskConfig:
         """A copy with fields replaced; unknown fields raise ``TypeError``."""
@@ -81,6 +100,7 @@ class TaskConfig:
             "action_repeat": self.action_repeat,
             "rewards": self.rewards.to_dict(),
             "actions": dataclasses.asdict(self.actions),
+            "lqri_q_diagonal": None if self.lqri_q_diagonal is None else list(self.lqri_q_diagonal),
         }
 
     @classmethod
@@ -105,6 +125,9 @@ class TaskConfig:
         }
         if "rewards" in data:
             kwargs["rewards"] = RewardConfig.from_dict(data["rewards"])
+        if data.get("lqri_q_diagonal") is not None:
+            q = data["lqri_q_diagonal"]
+            kwargs["lqri_q_diagonal"] = tuple(q) if isinstance(q, list) else q
         if "actions" in data:
             actions = data["actions"]
             if not isinstance(actions, dict):
@@ -142,7 +165,7 @@ class LandingTask:
         self.baseline = task.baseline
         self.rewards = task.rewards
         self.actions = task.actions
-        self.sim = SwarmSimulator(task.scenario, n_worlds, law=task.baseline.value, parallel=parallel)
+        self.sim = SwarmSimulator(task.simulated_scenario, n_worlds, law=task.baseline.value, parallel=parallel)
         self.parallel = bool(parallel)
         self._observe_kernel = observe_into_parallel if parallel else observe_into
         self.scenario = self.sim.scenario

@@ -25,6 +25,7 @@ from swarm_env.errors import ConfigError
 from swarm_env.rl.observations import OBS_DIM
 from swarm_env.rl.task import LandingTask, TaskConfig
 from swarm_env.swarm.outcomes import SafetyThresholds
+from swarm_env.swarm.scenario import make_scenario
 from swarm_env.swarm.simulator import SwarmSimulator
 from swarm_land.cli import main
 from training.pretrained import pretrained_names, resolve_policy
@@ -435,3 +436,32 @@ def test_records_are_landed_drones_only_in_values(rough_tracking: EvalResult) ->
     assert sum(1 for r in rough_tracking.records if r.role == "leader") == 6
     assert {r.scenario for r in rough_tracking.records} == {"rough_sea"}
     assert sum(r.landed for r in rough_tracking.records) == round(rough_tracking.summary["landed_rate"] * 60)
+
+
+STIFF_Q = (100.0, 100.0, 6000.0, 1080.0, 1080.0, 1080.0, 180.0, 180.0, 180.0, 100.0, 100.0, 1000.0, 10.0, 10.0, 30000.0)
+
+
+def test_a_policy_carries_its_lqri_design_into_every_evaluation() -> None:
+    """A zero set-point policy trained on another Q is that LQR-I, wherever it is evaluated."""
+
+    class ZeroOnStiffLQRI(LQRIPolicy):
+        def __init__(self) -> None:
+            super().__init__("tracking", name="zero-on-stiff")
+            self.action_mode, self.action_repeat, self.lqri_q_diagonal = "setpoint", 50, STIFF_Q
+
+    carried = evaluate(ZeroOnStiffLQRI(), "rough_sea", 2, 1_000_000_000, workers=1, progress=False)
+    base = make_scenario("rough_sea")
+    stiff = base.replace(controller=dataclasses.replace(base.controller, q_diagonal=STIFF_Q))
+    scenario_q = evaluate(LQRIPolicy("tracking"), stiff, 2, 1_000_000_000, workers=1, progress=False)
+    appendix = evaluate(LQRIPolicy("tracking"), base, 2, 1_000_000_000, workers=1, progress=False)
+    errors = [[r.landing_error_m for r in result.records] for result in (carried, scenario_q, appendix)]
+    assert errors[0] == errors[1] and errors[0] != errors[2]
+    assert carried.summary["policy_info"]["lqri_q_diagonal"] == list(STIFF_Q)
+    task = ZeroOnStiffLQRI().task_config("rough_sea")
+    assert TaskConfig.from_dict(task.to_dict()) == task
+    kp = LandingTask(task).sim.gains.kp
+    assert not np.allclose(kp, LandingTask(task.replace(lqri_q_diagonal=None)).sim.gains.kp)
+    with pytest.raises(ConfigError, match=r"lqri_q_diagonal: expected shape \(15,\), got \(3,\)"):
+        TaskConfig(lqri_q_diagonal=(1.0, 2.0, 3.0))
+    with pytest.raises(ConfigError, match="lqri_q_diagonal: expected values >= 0"):
+        TaskConfig(lqri_q_diagonal=(-1.0,) * 15)

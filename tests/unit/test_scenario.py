@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from swarm_env.errors import ConfigError
@@ -132,3 +134,20 @@ def test_invalid_scenario_fields_raise_config_error(field: str, value: object, m
 def test_invalid_contact_config_raises_config_error(kwargs: dict[str, float], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         ContactConfig(**kwargs)
+
+
+_ROOT = Path(__file__).resolve().parents[2]
+_SHIPPED_FILES = sorted(
+    [*_ROOT.glob("examples/scenarios/**/*.toml"), *_ROOT.glob("training/configs/**/*scenario*.toml"),
+     _ROOT / "training/configs/paper_perturbed.toml"]
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("path", _SHIPPED_FILES, ids=lambda p: str(p.relative_to(_ROOT)))
+def test_every_shipped_scenario_file_loads_and_says_what_it_changes(path: Path) -> None:
+    sc = make_scenario(str(path))
+    assert sc.name != "paper" or path.stem == "paper"
+    if "stiff_lqri" in path.parts:
+        # the all-weather policy's LQR-I design: stiff horizontal loops, the rest the appendix's
+        appendix = LQRIConfig().q_diagonal
+        assert sc.controller.q_diagonal[9:11] == (100.0, 100.0) and sc.controller.q_diagonal[2:9] == appendix[2:9]

@@ -29,7 +29,7 @@ from swarm_env.swarm.lqri import LAWS, LQRIConfig
 from swarm_env.swarm.scenario import make_scenario, scenario_names
 from swarm_env.swarm.seeding import MAX_SEED, validate_seed
 
-__all__ = ["ALGOS", "FIELD_KINDS", "INT_LIMITS", "TrainConfig", "load_config"]
+__all__ = ["ALGOS", "FIELD_KINDS", "INT_LIMITS", "TrainConfig", "load_config", "parse_override_value"]
 
 #: The kind of value each field takes (checked before anything else).
 FIELD_KINDS: dict[str, str] = {
@@ -283,7 +283,7 @@ class TrainConfig:
         return cls(**data)
 
 
-def _parse_value(text: str) -> Any:
+def parse_override_value(text: str) -> Any:
     """A ``--set`` value: ``true``/``false`` in any case, else a TOML value, else the text itself (a bare word)."""
     stripped = text.strip()
     if stripped.lower() in ("true", "false"):
@@ -354,6 +354,6 @@ def load_config(
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"override: expected key=value, got {item!r}")
-        _set_dotted(data, key.strip(), _parse_value(value), item)
+        _set_dotted(data, key.strip(), parse_override_value(value), item)
     data.update({k: val for k, val in fields.items() if val is not None})
     return TrainConfig.from_dict(data)

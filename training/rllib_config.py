@@ -22,7 +22,7 @@ from typing import Any
 
 from swarm_env import validation as v
 from swarm_env.errors import ConfigError
-from training.config import TrainConfig, load_config
+from training.config import TrainConfig, load_config, parse_override_value
 
 __all__ = ["POLICY_MAPPINGS", "RLlibConfig", "load_rllib_config"]
 
@@ -113,16 +113,6 @@ class RLlibConfig:
         return cls(**data)
 
 
-def _parse_value(text: str) -> Any:
-    stripped = text.strip()
-    if stripped.lower() in ("true", "false"):
-        return stripped.lower() == "true"
-    try:
-        return tomllib.loads(f"v = {stripped}")["v"]
-    except tomllib.TOMLDecodeError:
-        return stripped  # a bare word, e.g. policy_mapping = level
-
-
 def load_rllib_config(
     path: str | Path | None = None,
     overrides: list[str] | None = None,
@@ -165,7 +155,7 @@ def load_rllib_config(
     for item in overrides or []:
         key, sep, value = item.partition("=")
         if sep and key.strip().startswith("rllib."):
-            rllib[key.strip().removeprefix("rllib.")] = _parse_value(value)
+            rllib[key.strip().removeprefix("rllib.")] = parse_override_value(value)
         else:
             train_overrides.append(item)
     try:

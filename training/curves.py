@@ -69,18 +69,19 @@ def learning_curve_figure(
 
 
 def _baseline_values(results: Path) -> dict[str, dict[str, float]]:
-    """The LQR-I entries of a published ``results.json``, as reference lines."""
+    """The LQR-I entries of a published ``results.json`` (or an eval's ``summary.json``), as reference lines."""
     import json
 
     data = json.loads(results.read_text())
     out: dict[str, dict[str, float]] = {}
     for entry in data["entries"]:
         if str(entry["policy"]).startswith("lqri-"):
-            out[f"{entry['policy']} ({data['scenario']})"] = {
-                "safe_touchdown_rate": entry["safe_touchdown_rate"],
-                "landing_error_mean_m": entry["landing_error_m"]["mean"],
-                "impact_energy_mean_j": entry["impact_energy_j"]["mean"],
-            }
+            values = {"safe_touchdown_rate": entry["safe_touchdown_rate"]}
+            pairs = (("landing_error_mean_m", "landing_error_m"), ("impact_energy_mean_j", "impact_energy_j"))
+            for key, metric in pairs:
+                if (entry.get(metric) or {}).get("mean") is not None:  # None: no drone landed
+                    values[key] = entry[metric]["mean"]
+            out[f"{entry['policy']} ({entry.get('scenario', data.get('scenario'))})"] = values
     return out
 
 

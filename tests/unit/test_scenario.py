@@ -151,3 +151,11 @@ def test_every_shipped_scenario_file_loads_and_says_what_it_changes(path: Path) 
         # the all-weather policy's LQR-I design: stiff horizontal loops, the rest the appendix's
         appendix = LQRIConfig().q_diagonal
         assert sc.controller.q_diagonal[9:11] == (100.0, 100.0) and sc.controller.q_diagonal[2:9] == appendix[2:9]
+
+
+def test_the_stiff_all_weather_file_draws_the_training_distribution() -> None:
+    stiff = make_scenario(str(_ROOT / "examples/scenarios/stiff_lqri/all_weather.toml"))
+    trained = make_scenario(str(_ROOT / "training/configs/all_weather_scenario.toml"))
+    assert stiff.randomisation == trained.randomisation and stiff.replace(controller=trained.controller, name="x") == (
+        trained.replace(name="x")
+    )

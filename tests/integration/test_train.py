@@ -79,6 +79,15 @@ def test_config_file_and_overrides(tmp_path):
     assert TrainConfig.from_dict(cfg.to_dict()) == cfg
 
 
+def test_the_lqri_design_is_a_field_of_the_config_and_reaches_the_task():
+    q = [100.0, 100.0, 6000.0, 1080.0, 1080.0, 1080.0, 180.0, 180.0, 180.0, 100.0, 100.0, 1000.0, 10.0, 10.0, 3e4]
+    cfg = load_config(None, [f"lqri_q_diagonal={q}"])
+    assert cfg.task.lqri_q_diagonal == tuple(q) and cfg.task.simulated_scenario.controller.q_diagonal == tuple(q)
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    assert TaskConfig.from_dict(cfg.to_dict()).lqri_q_diagonal == tuple(q)  # what a trained policy rebuilds
+    assert load_config(None, []).task.lqri_q_diagonal is None
+
+
 def test_action_scales_are_a_table_of_the_config_and_reach_the_task():
     cfg = load_config(None, ["actions.setpoint_scale=[10.0, 30.0, 3.0, 0.5]", "action_mode=setpoint"])
     assert cfg.task.actions.setpoint_scale == (10.0, 30.0, 3.0, 0.5)
@@ -114,6 +123,10 @@ def test_bad_training_input_is_named(tmp_path, capsys):
         TrainConfig(eval_seed=5)
     assert main(["train", "--out", str(tmp_path / "x"), "--set", "n_worlds=0"]) == 2
     assert "n_worlds" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match=r"lqri_q_diagonal: expected shape \(15,\), got \(2,\)"):
+        load_config(None, ["lqri_q_diagonal=[1.0, 2.0]"])
+    with pytest.raises(ConfigError, match="lqri_q_diagonal: expected a list of the 15 diagonal weights"):
+        load_config(None, ["lqri_q_diagonal=5"])
 
 
 def test_a_curriculum_widens_the_training_ranges_rollout_by_rollout(tmp_path, monkeypatch):

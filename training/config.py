@@ -25,7 +25,7 @@ from swarm_env.errors import ConfigError
 from swarm_env.rl.actions import ACTION_MODES, ActionConfig
 from swarm_env.rl.rewards import RewardConfig
 from swarm_env.rl.task import TaskConfig
-from swarm_env.swarm.lqri import LAWS, LQRIConfig
+from swarm_env.swarm.lqri import LAWS, q_diagonal_weights
 from swarm_env.swarm.scenario import make_scenario, scenario_names
 from swarm_env.swarm.seeding import MAX_SEED, validate_seed
 
@@ -217,11 +217,7 @@ class TrainConfig:
             raise ConfigError(f"net_arch: expected layer sizes in [1, 1,000,000], got {list(self.net_arch)!r}")
         object.__setattr__(self, "net_arch", tuple(int(n) for n in self.net_arch))
         if self.lqri_q_diagonal is not None:
-            try:
-                LQRIConfig(q_diagonal=self.lqri_q_diagonal)
-            except ConfigError as exc:
-                raise ConfigError(f"lqri_{exc}") from None
-            object.__setattr__(self, "lqri_q_diagonal", tuple(float(x) for x in self.lqri_q_diagonal))
+            object.__setattr__(self, "lqri_q_diagonal", q_diagonal_weights("lqri_q_diagonal", self.lqri_q_diagonal))
 
     def curriculum_fraction(self, timesteps: int) -> float:
         """The width of the randomisation ranges after ``timesteps``, a fraction of the full width."""

@@ -19,7 +19,7 @@ from swarm_env.errors import ConfigError
 from swarm_env.rl.actions import ACTION_MODES, N_ACTIONS, ActionConfig, ActionMode, to_simulator_inputs
 from swarm_env.rl.observations import OBS_DIM, observation_scales, observe_into, observe_into_parallel
 from swarm_env.rl.rewards import RewardConfig, landing_rewards
-from swarm_env.swarm.lqri import LAWS, Law, LQRIConfig
+from swarm_env.swarm.lqri import LAWS, Law, q_diagonal_weights
 from swarm_env.swarm.scenario import RandomisationConfig, ScenarioConfig, make_scenario
 from swarm_env.swarm.simulator import FLYING, SwarmSimulator
 
@@ -72,11 +72,7 @@ class TaskConfig:
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: expected a {kind.__name__}, got {getattr(self, name)!r}")
         if self.lqri_q_diagonal is not None:
-            try:
-                q = LQRIConfig(q_diagonal=self.lqri_q_diagonal).q_diagonal
-            except ConfigError as exc:
-                raise ConfigError(f"lqri_{exc}") from None
-            object.__setattr__(self, "lqri_q_diagonal", tuple(float(x) for x in q))
+            object.__setattr__(self, "lqri_q_diagonal", q_diagonal_weights("lqri_q_diagonal", self.lqri_q_diagonal))
 
     @property
     def simulated_scenario(self) -> ScenarioConfig:
@@ -126,8 +122,7 @@ class TaskConfig:
         if "rewards" in data:
             kwargs["rewards"] = RewardConfig.from_dict(data["rewards"])
         if data.get("lqri_q_diagonal") is not None:
-            q = data["lqri_q_diagonal"]
-            kwargs["lqri_q_diagonal"] = tuple(q) if isinstance(q, list) else q
+            kwargs["lqri_q_diagonal"] = data["lqri_q_diagonal"]  # checked and made a tuple by __post_init__
         if "actions" in data:
             actions = data["actions"]
             if not isinstance(actions, dict):

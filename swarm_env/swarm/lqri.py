@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ __all__ = [
     "bumpless_integrators",
     "continuous_lqri_gains",
     "lqri_gains",
+    "q_diagonal_weights",
 ]
 
 #: The appendix's Q: 12 states (eq. 5 order), then the integrators of x, y, z.
@@ -90,6 +92,18 @@ class ActuatorLimits:
         return np.concatenate([[0.0], -torque]), np.concatenate([[self.thrust_max], torque])
 
 
+def q_diagonal_weights(name: str, value: Any) -> tuple[float, ...]:
+    """``value`` checked as the 15 diagonal weights of Q (finite, >= 0), as a tuple of floats.
+
+    Raises:
+        ConfigError: naming ``name``, for another shape or a negative or non-finite weight.
+    """
+    q = v.float_array(name, value, (N_AUGMENTED,))
+    if np.any(q < 0):
+        raise ConfigError(f"{name}: expected values >= 0, got {q.tolist()}")
+    return tuple(float(x) for x in q)
+
+
 @dataclass(frozen=True)
 class LQRIConfig:
     """The LQR-I design and law.
@@ -108,9 +122,7 @@ class LQRIConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "law", Law(v.one_of("law", self.law, LAWS)).value)
-        q = v.float_array("q_diagonal", self.q_diagonal, (N_AUGMENTED,))
-        if np.any(q < 0):
-            raise ConfigError(f"q_diagonal: expected values >= 0, got {q.tolist()}")
+        q_diagonal_weights("q_diagonal", self.q_diagonal)
         r = v.float_array("r_diagonal", self.r_diagonal, (N_CONTROLS,))
         if np.any(r <= 0):
             raise ConfigError(f"r_diagonal: expected values > 0, got {r.tolist()}")

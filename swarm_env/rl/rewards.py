@@ -24,7 +24,7 @@ __all__ = ["ENERGY_SHAPES", "REWARD_TERMS", "RewardConfig", "landing_rewards"]
 #: The forms of the impact-energy term.
 ENERGY_SHAPES = ("linear", "log")
 
-REWARD_TERMS = ("approach", "impact_energy", "landing_error", "success", "failure", "control_effort")
+REWARD_TERMS = ("approach", "impact_energy", "landing_error", "success", "failure", "control_effort", "touchdown_tilt")
 N_TERMS = len(REWARD_TERMS)
 _LANDED, _FAILED = int(Status.LANDED), int(Status.FAILED)
 _TD_ENERGY, _TD_ERROR = int(Touchdown.IMPACT_ENERGY), int(Touchdown.LANDING_ERROR)
@@ -54,6 +54,10 @@ class RewardConfig:
             out of the landing-error penalty), ``-failure``.
         control_effort: per step, ``-control_effort * mean(a^2)`` of the normalised action
             (zero for a zero residual).
+        touchdown_tilt: at touchdown, ``-touchdown_tilt * max(0, tilt - safe_tilt_deg) / safe_tilt_deg``
+            with the tilt to the deck normal in degrees: a slope towards the safe rule's tilt
+            limit for landings beyond it, where the success bonus alone says only "not safe"
+            (default 0: off).
         safety: the safe-touchdown thresholds; evaluation and checkpoint selection use the same.
     """
 
@@ -66,11 +70,12 @@ class RewardConfig:
     success: float = 5.0
     failure: float = 10.0
     control_effort: float = 0.001
+    touchdown_tilt: float = 0.0
     safety: SafetyThresholds = field(default_factory=SafetyThresholds)
     weights: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in ("approach", "impact_energy", "landing_error", "success", "failure", "control_effort"):
+        for name in REWARD_TERMS:
             v.non_negative(name, getattr(self, name))
         for name in ("approach_range", "energy_scale"):
             v.positive(name, getattr(self, name))
@@ -84,6 +89,7 @@ class RewardConfig:
         )  # fmt: skip
         wt = [getattr(self, k) for k in order] + [self.safety.safe_normal_speed_mps, self.safety.safe_tilt_deg]
         wt.append(float(self.energy_shape == "log"))
+        wt.append(self.touchdown_tilt)
         object.__setattr__(self, "weights", np.array(wt, dtype=np.float64))
 
     def to_dict(self) -> dict[str, Any]:
@@ -131,7 +137,7 @@ def _rewards_into(
             if not flying_before[w, i]:
                 continue
             t0 = -wt[0] * min(slot_distance[w, i], wt[1]) / wt[1]
-            t1 = t2 = t3 = t4 = 0.0
+            t1 = t2 = t3 = t4 = t6 = 0.0
             if status[w, i] == _LANDED:
                 if wt[10] > 0.0:
                     t1 = -wt[2] * math.log1p(touchdown[w, i, _TD_ENERGY] / wt[3])
@@ -140,13 +146,15 @@ def _rewards_into(
                 t2 = -wt[4] * touchdown[w, i, _TD_ERROR]
                 if is_safe_touchdown(touchdown[w, i, _TD_NORMAL], touchdown[w, i, _TD_TILT], wt[8], wt[9]):
                     t3 = wt[5]
+                if wt[11] > 0.0:
+                    t6 = -wt[11] * max(0.0, touchdown[w, i, _TD_TILT] - wt[9]) / wt[9]
             elif status[w, i] == _FAILED or truncating[w]:
                 t4 = -wt[6]
             a2 = 0.0
             for c in range(4):
                 a2 += action[w, i, c] * action[w, i, c]
             t5 = -wt[7] * a2 / 4.0
-            vals = (t0, t1, t2, t3, t4, t5)
+            vals = (t0, t1, t2, t3, t4, t5, t6)
             total = 0.0
             for k in range(N_TERMS):
                 val = vals[k] if math.isfinite(vals[k]) else 0.0

@@ -82,6 +82,14 @@ class FormationConfig:
             that has matched the ship's speed, as aircraft recover to a moving ship), trimmed in
             the air relative to it; otherwise at rest, as in the paper (which the deck then
             leaves at its velocity).
+        on_parent_failure: what a follower tracks once its parent has failed (crashed, collided,
+            left the arena). ``"hold"`` (default; the paper, which has no failures, and v0.1):
+            the parent's last known position plus the offset, a point fixed in the world that
+            the ship sails away from, so the follower hovers there until the episode ends.
+            ``"rejoin"``: the point the parent was tracking, so the follower takes the failed
+            parent's place in the tree and keeps its own slot (a failed leader's children track
+            the leader's slot reference). The failure is known at once (the parent's heartbeat
+            stops); the tree must list every parent before its children.
     """
 
     parents: tuple[int, ...] = PAPER_PARENTS
@@ -93,6 +101,7 @@ class FormationConfig:
     initial_altitude_reference: float = 10.0
     tracking_offsets: str = "spacing"
     start_with_deck: bool = False
+    on_parent_failure: str = "hold"
     n_drones: int = field(init=False)
 
     def __post_init__(self) -> None:
@@ -116,6 +125,14 @@ class FormationConfig:
         v.one_of("tracking_offsets", self.tracking_offsets, ("spacing", "table"))
         if not isinstance(self.start_with_deck, bool):
             raise ConfigError(f"start_with_deck: expected true or false, got {self.start_with_deck!r}")
+        v.one_of("on_parent_failure", self.on_parent_failure, ("hold", "rejoin"))
+        if self.on_parent_failure == "rejoin":
+            late = [i for i, p in enumerate(self.parents) if p > i]
+            if late:
+                raise ConfigError(
+                    f"parents: on_parent_failure = 'rejoin' expects each parent's index below its children's, "
+                    f"got drone {late[0]} with parent {self.parents[late[0]]}"
+                )
 
     @property
     def parent_array(self) -> np.ndarray:

@@ -42,6 +42,7 @@ from swarm_env.swarm.outcomes import N_TOUCHDOWN, Failure, Status, Touchdown
 from swarm_env.swarm.step_parts import (
     C_SAFE,
     F_FILTER_A,
+    F_REJOIN,
     NO_CONTACT,
     TOUCHED_DOWN,
     collisions,
@@ -162,18 +163,27 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
         lx, ly, z_in, vrx, vry, vrz = leader_reference(world.deck_measured[w], t0, zf, slots[0, 0], slots[0, 1], fp, dt)
     else:
         lx, ly, z_in, vrx, vry, vrz = leader_reference(pose, t0, zf, slots[0, 0], slots[0, 1], fp, dt)
+    rejoin = fp[F_REJOIN] != 0.0
     for i in range(n_drones):
-        if st[i] != FLYING:
+        if st[i] == LANDED or (st[i] == FAILED and not rejoin):
             continue
-        s = load_state(sm, i)
         p = parents[i]
         parent = (0.0, 0.0, 0.0)
         if p >= 0:
-            if link_on:
+            if rejoin and st[p] == FAILED:
+                # the parent is gone: track the point it was to track (its reference, set above,
+                # since a parent's index is below its children's), i.e. take its place in the tree
+                parent = (reference[w, p, 0], reference[w, p, 1], reference[w, p, 2])
+            elif link_on:
                 parent = (world.link_received[w, i, 0], world.link_received[w, i, 1], world.link_received[w, i, 2])
             else:
                 parent = (sm[p, 9], sm[p, 10], sm[p, 11])
         rx, ry, rz = formation_reference(p < 0, parent, (offsets[i, 0], offsets[i, 1], offsets[i, 2]), lx, ly, zf)
+        if st[i] == FAILED:
+            # a failed drone flies no more; its formation reference stays for its children
+            reference[w, i, 0], reference[w, i, 1], reference[w, i, 2] = rx, ry, rz
+            continue
+        s = load_state(sm, i)
         r = (rx + setpoint[w, i, 0], ry + setpoint[w, i, 1], rz + setpoint[w, i, 2], setpoint[w, i, 3])
         for c in range(4):
             reference[w, i, c] = r[c]

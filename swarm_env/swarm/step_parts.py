@@ -46,7 +46,7 @@ LAW_PAPER, LAW_TRACKING = 0, 1
 #: What :func:`contact` returns besides a failure code.
 TOUCHED_DOWN, NO_CONTACT = -1, int(Failure.NONE)
 # columns of StepParams.formation and StepParams.contact
-F_T_LAND, F_FILTER_A, F_Z0 = 0, 1, 2
+F_T_LAND, F_FILTER_A, F_Z0, F_REJOIN = 0, 1, 2, 3
 C_SAFE, C_COS_TILT, C_ARENA, C_CEILING, C_WATER = 0, 1, 2, 3, 4
 
 

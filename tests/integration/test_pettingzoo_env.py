@@ -143,7 +143,7 @@ def test_paper_episode_ends_with_metrics():
         for a in term:
             assert np.all(np.isfinite(obs[a])) and np.isfinite(rew[a])
             assert set(infos[a]["reward_terms"]) == {
-                "approach", "impact_energy", "landing_error", "success", "failure", "control_effort"
+                "approach", "impact_energy", "landing_error", "success", "failure", "control_effort", "touchdown_tilt"
             }  # fmt: skip
             assert rew[a] == pytest.approx(sum(infos[a]["reward_terms"].values()), rel=1e-5, abs=1e-6)
             if term[a]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -129,8 +131,15 @@ def test_positions_of_the_wrong_shape_raise_config_error() -> None:
         ("landing_command_time", -1.0, "landing_command_time"),
         ("tracking_offsets", "parent", r"tracking_offsets: expected one of \['spacing', 'table'\]"),
         ("leader_slot", (2.0, 2.0, 0.0), r"leader_slot: expected shape \(2,\)"),
+        ("on_parent_failure", "land", r"on_parent_failure: expected one of \['hold', 'rejoin'\], got 'land'"),
     ],
 )
 def test_invalid_formation_fields_raise_config_error(field: str, value: object, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         FormationConfig(**{field: value})
+
+
+def test_rejoining_needs_each_parent_listed_before_its_children() -> None:
+    with pytest.raises(ConfigError, match=r"on_parent_failure = 'rejoin' expects .* got drone 1 with parent 2"):
+        dataclasses.replace(small_formation((-1, 2, 0)), on_parent_failure="rejoin")
+    assert dataclasses.replace(small_formation((-1, 0, 1)), on_parent_failure="rejoin").n_drones == 3

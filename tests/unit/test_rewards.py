@@ -12,12 +12,14 @@ from swarm_env.errors import ConfigError
 from swarm_env.rl.rewards import REWARD_TERMS, RewardConfig, landing_rewards
 from swarm_env.swarm.outcomes import N_TOUCHDOWN, SafetyThresholds, Status, Touchdown
 
-APPROACH, ENERGY, ERROR, SUCCESS, FAILURE, EFFORT = range(6)
+APPROACH, ENERGY, ERROR, SUCCESS, FAILURE, EFFORT, TILT = range(7)
 FLY, LAND, FAIL = int(Status.FLYING), int(Status.LANDED), int(Status.FAILED)
 
 
 def test_term_order_is_the_documented_one() -> None:
-    assert REWARD_TERMS == ("approach", "impact_energy", "landing_error", "success", "failure", "control_effort")
+    assert REWARD_TERMS == (
+        "approach", "impact_energy", "landing_error", "success", "failure", "control_effort", "touchdown_tilt"
+    )  # fmt: skip
 
 
 def touchdown_record(
@@ -113,6 +115,24 @@ def test_a_failure_gets_the_failure_penalty_and_no_touchdown_terms() -> None:
     assert terms[FAILURE] == f32(-10.0)
     assert np.all(terms[[ENERGY, ERROR, SUCCESS]] == 0.0)
     assert reward == f32(-10.0)
+
+
+@pytest.mark.parametrize(("tilt", "expected"), [(5.0, 0.0), (20.0, 0.0), (25.0, -8.0 * 5.0 / 20.0), (40.0, -8.0)])
+def test_touchdown_tilt_is_the_tilt_beyond_the_safe_limit_over_the_limit(tilt: float, expected: float) -> None:
+    config = RewardConfig(touchdown_tilt=8.0)
+    _, terms = one_drone(config, status=LAND, td=touchdown_record(tilt=tilt))
+    assert terms[TILT] == f32(expected)
+    assert terms[SUCCESS] == (f32(5.0) if tilt <= 20.0 else 0.0)
+    # off by default, and never for a drone that fails or still flies
+    assert one_drone(RewardConfig(), status=LAND, td=touchdown_record(tilt=tilt))[1][TILT] == 0.0
+    assert one_drone(config, status=FAIL, td=touchdown_record(tilt=tilt))[1][TILT] == 0.0
+    assert one_drone(config, status=FLY, truncating=True)[1][TILT] == 0.0
+
+
+def test_touchdown_tilt_follows_the_safety_thresholds_tilt() -> None:
+    config = RewardConfig(touchdown_tilt=1.0, safety=SafetyThresholds(safe_tilt_deg=10.0))
+    _, terms = one_drone(config, status=LAND, td=touchdown_record(tilt=15.0))
+    assert terms[TILT] == f32(-0.5)
 
 
 @pytest.mark.parametrize(
@@ -346,6 +366,7 @@ def test_an_unknown_energy_shape_is_named() -> None:
         ("success", -5.0),
         ("failure", math.inf),
         ("control_effort", -1e-3),
+        ("touchdown_tilt", -2.0),
         ("approach_range", 0.0),
         ("approach_range", -1.0),
         ("energy_scale", 0.0),
@@ -371,7 +392,7 @@ def test_invalid_safety_thresholds_raise_naming_the_field(field: str) -> None:
 def test_to_dict_and_from_dict_round_trip() -> None:
     config = RewardConfig(
         approach=0.01, approach_range=15.0, impact_energy=2.0, energy_scale=0.2, landing_error=0.5, success=3.0,
-        failure=7.0, control_effort=0.0,
+        failure=7.0, control_effort=0.0, touchdown_tilt=4.0,
         safety=SafetyThresholds(safe_normal_speed_mps=0.8, safe_tilt_deg=15.0, on_slot_error_m=0.5),
     )  # fmt: skip
     data = config.to_dict()
@@ -385,6 +406,7 @@ def test_to_dict_and_from_dict_round_trip() -> None:
         "success": 3.0,
         "failure": 7.0,
         "control_effort": 0.0,
+        "touchdown_tilt": 4.0,
         "safety": {"safe_normal_speed_mps": 0.8, "safe_tilt_deg": 15.0, "on_slot_error_m": 0.5},
     }
     back = RewardConfig.from_dict(data)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 from swarm_env.physics.deck import DeckConfig, surface_at
 from swarm_env.physics.quadrotor import dynamics, hover_control
-from swarm_env.swarm.outcomes import FAILURE_REASONS, Touchdown
+from swarm_env.swarm.outcomes import FAILURE_REASONS, Failure, SafetyThresholds, Touchdown
 from swarm_env.swarm.scenario import make_scenario
 from swarm_env.swarm.simulator import FAILED, FLYING, LANDED, SwarmSimulator
 
@@ -377,3 +378,63 @@ def test_parallel_step_equals_serial_step() -> None:
     np.testing.assert_array_equal(serial.state, parallel.state)
     np.testing.assert_array_equal(serial.status, parallel.status)
     np.testing.assert_array_equal(serial.touchdown, parallel.touchdown)
+
+
+# ------------------------------------------------------------------ a failed parent's followers
+
+
+def orphaned_run(on_parent_failure: str, fail_at_s: float = 5.0) -> SwarmSimulator:
+    """The paper's scenario on the tracking law, f1 (drone 1; children f3, f4, f5, grandchild f8)
+    failing at ``fail_at_s``, run to the end."""
+    base = make_scenario("paper")
+    sc = base.replace(formation=dataclasses.replace(base.formation, on_parent_failure=on_parent_failure))
+    sim = SwarmSimulator(sc, law="tracking", seed=0)
+    sim.run(max_steps=round(fail_at_s / sim.dt))
+    sim.status[0, 1], sim.failure[0, 1] = FAILED, Failure.COLLISION
+    sim.run()
+    return sim
+
+
+ORPHANS = [3, 4, 5, 8]
+
+
+def test_a_follower_of_a_failed_parent_rejoins_and_lands_on_its_slot(tracking_landing: SwarmSimulator) -> None:
+    sim = orphaned_run("rejoin")
+    assert sim.status[0, 1] == FAILED
+    assert np.all(sim.status[0, ORPHANS] == LANDED)
+    # on the slot, and no farther from it than in the intact formation: an orphan's reference
+    # chain is one measured position shorter (the failed parent's reference, not its position)
+    error = sim.touchdown[0, ORPHANS, Touchdown.LANDING_ERROR]
+    intact = tracking_landing.touchdown[0, ORPHANS, Touchdown.LANDING_ERROR]
+    assert np.all(error <= intact + 0.01)
+    assert np.all(error <= SafetyThresholds().on_slot_error_m)
+
+
+def test_rejoining_followers_track_the_failed_parents_reference() -> None:
+    base = make_scenario("paper")
+    sc = base.replace(formation=dataclasses.replace(base.formation, on_parent_failure="rejoin"))
+    sim = SwarmSimulator(sc, law="tracking", seed=0)
+    sim.run(max_steps=500)
+    sim.status[0, 1] = FAILED
+    leader = sim.state[0, 0, 9:12].copy()  # the positions the step's references start from
+    sim.step()
+    ref, off = sim.reference[0, :, :3], sim.offsets
+    # f1's formation reference: the leader's (measured = true) position plus f1's offset
+    np.testing.assert_array_equal(ref[1], leader + off[1])
+    for child in (3, 4, 5):
+        np.testing.assert_array_equal(ref[child], ref[1] + off[child])
+
+
+def test_holding_followers_of_a_failed_parent_hover_until_the_time_limit() -> None:
+    sim = orphaned_run("hold")
+    # the paper's rule: the last known position of f1 plus the offset, a point the deck leaves behind
+    assert np.all(sim.status[0, ORPHANS] == FLYING)
+    assert sim.truncated[0]
+    assert {o.failure for o in sim.outcomes(0) if o.id in {f"drone_{i}" for i in ORPHANS}} == {"timeout"}
+
+
+def test_the_realism_presets_rejoin_and_the_paper_presets_hold() -> None:
+    assert make_scenario("sea_state_4").formation.on_parent_failure == "rejoin"
+    assert make_scenario("sea_state_6").formation.on_parent_failure == "rejoin"
+    assert make_scenario("paper").formation.on_parent_failure == "hold"
+    assert make_scenario("rough_sea").formation.on_parent_failure == "hold"

@@ -25,8 +25,8 @@ from swarm_env.swarm.outcomes import N_TOUCHDOWN
 __all__ = ["N_CONTACT", "N_FORMATION", "N_KEYS", "N_QUAD", "StepInputs", "StepParams", "WorldArrays", "check_bundles"]
 
 #: Columns of :attr:`StepParams.formation`: landing-command time, filter coefficient, initial altitude
-#: reference, and 1 where a follower rejoins the tree when its parent fails (else 0).
-N_FORMATION = 4
+#: reference, 1 where a follower rejoins the tree when its parent fails (else 0), the touchdown sink.
+N_FORMATION = 5
 #: Columns of :attr:`StepParams.contact`: safe distance, cos tilt limit, arena radius, ceiling, water level.
 N_CONTACT = 5
 #: Columns of :attr:`WorldArrays.quad`: m, g, Jx, Jy, Jz.
@@ -152,8 +152,9 @@ class StepParams(NamedTuple):
         u_max: (4,) input upper bounds (``inf`` when off).
         parents: (N,) int64 parent indices, -1 for the leader.
         slots: (N, 2) landing slots in deck coordinates, m.
-        formation: (4,) landing-command time (s), altitude filter coefficient, initial altitude reference (m),
-            1.0 where a follower of a failed parent rejoins the tree (``FormationConfig.on_parent_failure``).
+        formation: (5,) landing-command time (s), altitude filter coefficient, initial altitude reference (m),
+            1.0 where a follower of a failed parent rejoins the tree (``FormationConfig.on_parent_failure``),
+            the touchdown sink (m, ``FormationConfig.touchdown_sink_m``).
         deck_extent: (4,) deck rectangle ``(x_min, x_max, y_min, y_max)``, m.
         contact: (5,) safe distance (m), cos of the tilt limit, arena radius (m), ceiling (m), water level (m).
         sea_on, wind_on, drag_on, rotors_on, ground_effect_on, sensors_on, deck_sensing_on, link_on:

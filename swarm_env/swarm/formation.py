@@ -90,6 +90,11 @@ class FormationConfig:
             parent's place in the tree and keeps its own slot (a failed leader's children track
             the leader's slot reference). The failure is known at once (the parent's heartbeat
             stops); the tree must list every parent before its children.
+        touchdown_sink_m: how far below the deck under the leader's slot the altitude step aims,
+            m (default 0, the paper: the deck height itself). The filtered reference then
+            crosses the deck at about ``sink / tau`` instead of creeping up to it, so a drone
+            held off the deck by ground effect, or by a deck lower under it than under the
+            slot, still comes down rather than hovering centimetres above it until the time limit.
     """
 
     parents: tuple[int, ...] = PAPER_PARENTS
@@ -102,6 +107,7 @@ class FormationConfig:
     tracking_offsets: str = "spacing"
     start_with_deck: bool = False
     on_parent_failure: str = "hold"
+    touchdown_sink_m: float = 0.0
     n_drones: int = field(init=False)
 
     def __post_init__(self) -> None:
@@ -126,6 +132,7 @@ class FormationConfig:
         if not isinstance(self.start_with_deck, bool):
             raise ConfigError(f"start_with_deck: expected true or false, got {self.start_with_deck!r}")
         v.one_of("on_parent_failure", self.on_parent_failure, ("hold", "rejoin"))
+        v.non_negative("touchdown_sink_m", self.touchdown_sink_m)
         if self.on_parent_failure == "rejoin":
             late = [i for i, p in enumerate(self.parents) if p > i]
             if late:

@@ -51,6 +51,7 @@ def step_params(sc: ScenarioConfig, law: str, gains: LQRIGains, u_trim: np.ndarr
                 np.exp(-sc.control_period / sc.formation.altitude_filter_time_constant),
                 sc.formation.initial_altitude_reference,
                 float(sc.formation.on_parent_failure == "rejoin"),
+                sc.formation.touchdown_sink_m,
             ]
         ),
         deck_extent=np.asarray(sc.deck.extent, dtype=np.float64),

@@ -46,7 +46,7 @@ LAW_PAPER, LAW_TRACKING = 0, 1
 #: What :func:`contact` returns besides a failure code.
 TOUCHED_DOWN, NO_CONTACT = -1, int(Failure.NONE)
 # columns of StepParams.formation and StepParams.contact
-F_T_LAND, F_FILTER_A, F_Z0, F_REJOIN = 0, 1, 2, 3
+F_T_LAND, F_FILTER_A, F_Z0, F_REJOIN, F_SINK = 0, 1, 2, 3, 4
 C_SAFE, C_COS_TILT, C_ARENA, C_CEILING, C_WATER = 0, 1, 2, 3, 4
 
 
@@ -80,7 +80,8 @@ def leader_reference(
     """The leader's slot in world axes, its altitude input and the formation's reference velocity.
 
     The altitude reference is a step from its initial value to the deck height under the slot at
-    the landing-command time, passed through Gzr (a first-order filter). The reference velocity
+    the landing-command time (less ``FormationConfig.touchdown_sink_m``), passed through Gzr (a
+    first-order filter). The reference velocity
     of the whole formation is the slot's velocity and the filter's rate; it is passed down the
     tree with the references (tracking law), because feeding the parent's measured velocity
     forward instead amplifies oscillations from level to level.
@@ -97,7 +98,7 @@ def leader_reference(
         ``(lx, ly, z_in, vrx, vry, vrz)``: slot x, y (m), the filter's input (m), reference velocity (m/s).
     """
     lx, ly, lz = deck_point(pose, slot_x, slot_y)
-    z_in = fp[F_Z0] if t0 < fp[F_T_LAND] else lz
+    z_in = fp[F_Z0] if t0 < fp[F_T_LAND] else lz - fp[F_SINK]
     tau_inv = (1.0 - fp[F_FILTER_A]) / dt  # ~ 1 / tau, for the filter's rate
     sf = surface_below(pose, lx, ly)
     return lx, ly, z_in, sf[3], sf[4], (z_in - zf) * tau_inv

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -157,3 +158,23 @@ def test_a_curriculum_widens_the_training_ranges_rollout_by_rollout(tmp_path, mo
         load_config(None, ["curriculum_start=2.0"])
     staged = TrainConfig(curriculum_start=0.2, curriculum_timesteps=10, scenario=str(scenario))
     assert staged.curriculum_fraction(5) == pytest.approx(0.6) and staged.curriculum_fraction(50) == 1.0
+
+
+_CONFIGS = Path(__file__).resolve().parents[2] / "training" / "configs"
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(
+        p
+        for p in _CONFIGS.glob("**/*.toml")
+        if "scenario" not in p.name and p.name not in {"paper_perturbed.toml", "rough_sea_rllib.toml"}
+    ),
+    ids=lambda p: str(p.relative_to(_CONFIGS)),
+)
+def test_every_shipped_training_config_loads(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(_CONFIGS.parents[1])  # their scenario paths are relative to the repository
+    config = load_config(path)
+    assert config.timesteps > 0 and config.task.scenario.name != ""
+    if path.stem == "all_weather_tilt":
+        assert config.rewards.touchdown_tilt == 10.0

@@ -8,11 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from swarm_env.physics.deck import DeckConfig, surface_at
+from swarm_env.errors import ConfigError
+from swarm_env.physics.deck import DeckConfig, deck_point, surface_at
 from swarm_env.physics.quadrotor import dynamics, hover_control
+from swarm_env.swarm.formation import FormationConfig
 from swarm_env.swarm.outcomes import FAILURE_REASONS, Failure, SafetyThresholds, Touchdown
 from swarm_env.swarm.scenario import make_scenario
 from swarm_env.swarm.simulator import FAILED, FLYING, LANDED, SwarmSimulator
+from swarm_env.swarm.step_parts import leader_reference
 
 G, MASS = 9.81, 0.8
 X, Y, Z = 9, 10, 11
@@ -438,3 +441,34 @@ def test_the_realism_presets_rejoin_and_the_paper_presets_hold() -> None:
     assert make_scenario("sea_state_6").formation.on_parent_failure == "rejoin"
     assert make_scenario("paper").formation.on_parent_failure == "hold"
     assert make_scenario("rough_sea").formation.on_parent_failure == "hold"
+
+
+# ------------------------------------------------------------------ the touchdown sink
+
+
+def test_the_altitude_step_aims_the_touchdown_sink_below_the_deck() -> None:
+    base = make_scenario("paper")
+    sc = base.replace(formation=dataclasses.replace(base.formation, touchdown_sink_m=0.5))
+    sim = SwarmSimulator(sc, seed=0)
+    fp, slot = sim.params.formation, sim.slots[0]
+    deck_z = deck_point(sim.deck[0], slot[0], slot[1])[2]
+    before = leader_reference(sim.deck[0], 14.99, 10.0, slot[0], slot[1], fp, sim.dt)
+    after = leader_reference(sim.deck[0], 15.0, 10.0, slot[0], slot[1], fp, sim.dt)
+    assert before[2] == sc.formation.initial_altitude_reference
+    assert after[2] == pytest.approx(deck_z - 0.5, abs=1e-12)
+
+
+def test_a_touchdown_sink_brings_the_paper_swarm_down_sooner_and_as_softly(paper_landing: SwarmSimulator) -> None:
+    base = make_scenario("paper")
+    sim = SwarmSimulator(base.replace(formation=dataclasses.replace(base.formation, touchdown_sink_m=0.5)), seed=0)
+    sim.run()
+    assert np.all(sim.status[0] == LANDED)
+    sunk, level = sim.touchdown[0], paper_landing.touchdown[0]
+    assert np.all(sunk[:, Touchdown.TIME] < level[:, Touchdown.TIME])
+    assert np.all(sunk[:, Touchdown.NORMAL_SPEED] <= SafetyThresholds().safe_normal_speed_mps)
+
+
+def test_the_touchdown_sink_is_off_by_default_and_not_negative() -> None:
+    assert make_scenario("sea_state_4").formation.touchdown_sink_m == 0.0
+    with pytest.raises(ConfigError, match=r"touchdown_sink_m: expected .*got -0.5"):
+        dataclasses.replace(FormationConfig(), touchdown_sink_m=-0.5)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines import robustness as rb
-from baselines.runs import EXIT_OK, UsageError, bounded_int, output_dir_argument, seed_argument
+from baselines.runs import EXIT_OK, UsageError, bounded_int, output_dir_argument, scenario_argument, seed_argument
 from baselines.text import fmt, text_table
 
 __all__ = ["HELP", "add_arguments", "format_below_reference", "format_worst", "run"]
@@ -96,6 +96,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="threads stepping the LQR-I's episodes at once; results do not depend on it (default: the CPUs available)",
     )  # fmt: skip
     parser.add_argument("--no-reference", action="store_true", help="skip the LQR-I reference rows")
+    parser.add_argument(
+        "--scenario", type=scenario_argument, default=rb.BASE_SCENARIO, metavar="BASE",
+        help=f"the preset or scenario file each cell changes (its sea, ship speed and turbulence; "
+        f"default: {rb.BASE_SCENARIO})",
+    )  # fmt: skip
     parser.add_argument(
         "--sea-states", type=_list_of(_sea_state, "Bales sea states from 3 to 6"), metavar="LIST",
         default=list(rb.SEA_STATES), help="sea states of the grid (default: 3,4,5,6)",
@@ -200,7 +205,7 @@ def run(args: argparse.Namespace) -> int:
     evaluator = _evaluator(args, thresholds, workers, progress, len(cells) * len(specs))
     backend = "ray" if _wants_ray(args) else "local"
     rmap = rb.run_map(
-        policies, cells, args.episodes, args.seed, evaluator=evaluator, thresholds=thresholds,
+        policies, cells, args.episodes, args.seed, evaluator=evaluator, thresholds=thresholds, base=args.scenario,
         settings={"backend": backend, "workers": workers if backend == "local" else None,
                   "batch_size": args.batch_size, "worst": args.worst},
     )  # fmt: skip

@@ -90,11 +90,14 @@ class FormationConfig:
             parent's place in the tree and keeps its own slot (a failed leader's children track
             the leader's slot reference). The failure is known at once (the parent's heartbeat
             stops); the tree must list every parent before its children.
-        touchdown_sink_m: how far below the deck under the leader's slot the altitude step aims,
-            m (default 0, the paper: the deck height itself). The filtered reference then
-            crosses the deck at about ``sink / tau`` instead of creeping up to it, so a drone
-            held off the deck by ground effect, or by a deck lower under it than under the
-            slot, still comes down rather than hovering centimetres above it until the time limit.
+        touchdown_sink_m: how far below the deck the final descent aims, m (default 0, the
+            paper: the deck height itself). The leader's altitude step aims that far below the
+            deck under its slot, so its filtered reference crosses the deck instead of creeping
+            up to it; a follower within ``kernel.FINAL_DESCENT_HEIGHT_M`` (0.5 m) of the deck
+            whose parent has landed aims that far below itself, instead of at its parent's deck
+            height, which a pitched or rolled deck may hold above its own. A drone held off a
+            calm deck by ground effect then still comes down, rather than hovering centimetres
+            above it until the time limit (0.1 m is enough, docs/models.md).
     """
 
     parents: tuple[int, ...] = PAPER_PARENTS

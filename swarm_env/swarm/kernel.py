@@ -43,6 +43,7 @@ from swarm_env.swarm.step_parts import (
     C_SAFE,
     F_FILTER_A,
     F_REJOIN,
+    F_SINK,
     NO_CONTACT,
     TOUCHED_DOWN,
     collisions,
@@ -54,7 +55,14 @@ from swarm_env.swarm.step_parts import (
     ride_deck,
 )
 
-__all__ = ["TURBULENCE_EVERY", "WIND_GEOMETRY_EVERY", "step_world", "step_worlds", "step_worlds_parallel"]
+__all__ = [
+    "FINAL_DESCENT_HEIGHT_M", "TURBULENCE_EVERY", "WIND_GEOMETRY_EVERY", "step_world", "step_worlds",
+    "step_worlds_parallel",
+]  # fmt: skip
+
+#: Height above the deck below which a follower whose parent has landed aims the touchdown sink
+#: below itself (``FormationConfig.touchdown_sink_m``), m: within the reach of ground effect.
+FINAL_DESCENT_HEIGHT_M = 0.5
 
 FLYING, LANDED, FAILED = int(Status.FLYING), int(Status.LANDED), int(Status.FAILED)
 NON_FINITE = int(Failure.NON_FINITE_STATE)
@@ -179,6 +187,12 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
             else:
                 parent = (sm[p, 9], sm[p, 10], sm[p, 11])
         rx, ry, rz = formation_reference(p < 0, parent, (offsets[i, 0], offsets[i, 1], offsets[i, 2]), lx, ly, zf)
+        if fp[F_SINK] > 0.0 and p >= 0 and st[p] == LANDED and below[w, i, 2] < FINAL_DESCENT_HEIGHT_M:
+            # the touchdown sink for a follower low over the deck whose parent is down: aim below
+            # itself, not at the parent's deck height, which a sloping deck may hold above its own
+            # (its height as a downward rangefinder gives it: the true height above the deck point
+            # below, from the last sub-step's contact check)
+            rz = min(rz, sm[i, 11] - fp[F_SINK])
         if st[i] == FAILED:
             # a failed drone flies no more; its formation reference stays for its children
             reference[w, i, 0], reference[w, i, 1], reference[w, i, 2] = rx, ry, rz

@@ -359,8 +359,12 @@ def _sea_state(n: int, turbulence: str) -> ScenarioConfig:
         ship=ShipConfig(enabled=True, speed_range_mps=(1.0, 3.0), course_range_deg=(0.0, 360.0), wind_relative=True),
         # the swarm has matched the ship's speed before the landing starts (an approach from astern)
         # a follower whose parent fails takes the parent's place in the tree (with "hold", the
-        # paper's rule, it would hover over a point the ship leaves behind until the time limit)
-        formation=dataclasses.replace(base.formation, start_with_deck=True, on_parent_failure="rejoin"),
+        # paper's rule, it would hover over a point the ship leaves behind until the time limit),
+        # and the final descent aims 0.1 m below the deck (with 0, ground effect holds drones a few
+        # centimetres over a calm deck until the time limit)
+        formation=dataclasses.replace(
+            base.formation, start_with_deck=True, on_parent_failure="rejoin", touchdown_sink_m=0.1
+        ),
         # wind from the sea state's Hs, blowing from within 30 deg of the bow (ships recover aircraft into the wind)
         wind=WindConfig(enabled=True, direction_deg=180.0, direction_range_deg=(150.0, 210.0), turbulence=turbulence),
         # the hangar face at the forward edge of the flight deck

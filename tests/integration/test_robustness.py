@@ -181,6 +181,7 @@ def test_without_reference_rows(tmp_path: Path) -> None:
         (["--episodes", "0"], "argument --episodes: expected an integer in [1, 100,000], got 0"),
         (["--no-reference"], "expected at least one --policy with --no-reference, got none"),
         (["--policy", "lqr"], "argument --policy:"),
+        (["--scenario", "sea_state_9"], "argument --scenario: expected a preset, one of paper, "),
     ],
 )
 def test_bad_input_is_one_line_exit_2(
@@ -224,3 +225,19 @@ def test_ray_missing_is_one_line_saying_how_to_install(
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and "--ray" in err and "pip install -e '.[ray]'" in err
     assert not (tmp_path / "r").exists()
+
+
+def test_cells_change_the_base_scenario_given(tmp_path: Path) -> None:
+    base = str(Path(__file__).resolve().parents[2] / "examples/scenarios/sea_state_4_no_touchdown_sink.toml")
+    out = tmp_path / "sunk"
+    status, _ = _run(["robustness", "--scenario", base, "--out", str(out), "--episodes", "1", "--sea-states", "3",
+                      "--speeds", "1", "--turbulence", "none", "--no-figures", "--no-progress"])  # fmt: skip
+    assert status == 0
+    data = json.loads((out / "robustness.json").read_text())
+    assert data["settings"]["base_scenario"] == base
+    cell = Cell(3, 1.0, "none").scenario(base)
+    assert cell.formation.touchdown_sink_m == 0.0
+    direct = evaluate("lqri-tracking", cell, 1, 1_000_000_000).summary
+    (entry,) = next(p for p in data["policies"] if p["policy"] == "lqri-tracking")["cells"]
+    assert entry["safe_touchdown_rate"] == direct["safe_touchdown_rate"]
+    assert entry["landed_rate"] == direct["landed_rate"]

@@ -12,6 +12,7 @@ from swarm_env.errors import ConfigError
 from swarm_env.physics.deck import DeckConfig, deck_point, surface_at
 from swarm_env.physics.quadrotor import dynamics, hover_control
 from swarm_env.swarm.formation import FormationConfig
+from swarm_env.swarm.kernel import FINAL_DESCENT_HEIGHT_M
 from swarm_env.swarm.outcomes import FAILURE_REASONS, Failure, SafetyThresholds, Touchdown
 from swarm_env.swarm.scenario import make_scenario
 from swarm_env.swarm.simulator import FAILED, FLYING, LANDED, SwarmSimulator
@@ -460,7 +461,7 @@ def test_the_altitude_step_aims_the_touchdown_sink_below_the_deck() -> None:
 
 def test_a_touchdown_sink_brings_the_paper_swarm_down_sooner_and_as_softly(paper_landing: SwarmSimulator) -> None:
     base = make_scenario("paper")
-    sim = SwarmSimulator(base.replace(formation=dataclasses.replace(base.formation, touchdown_sink_m=0.5)), seed=0)
+    sim = SwarmSimulator(base.replace(formation=dataclasses.replace(base.formation, touchdown_sink_m=0.1)), seed=0)
     sim.run()
     assert np.all(sim.status[0] == LANDED)
     sunk, level = sim.touchdown[0], paper_landing.touchdown[0]
@@ -468,7 +469,33 @@ def test_a_touchdown_sink_brings_the_paper_swarm_down_sooner_and_as_softly(paper
     assert np.all(sunk[:, Touchdown.NORMAL_SPEED] <= SafetyThresholds().safe_normal_speed_mps)
 
 
-def test_the_touchdown_sink_is_off_by_default_and_not_negative() -> None:
-    assert make_scenario("sea_state_4").formation.touchdown_sink_m == 0.0
+def test_the_touchdown_sink_is_off_but_in_the_real_sea_presets_and_not_negative() -> None:
+    assert FormationConfig().touchdown_sink_m == 0.0
+    assert (
+        make_scenario("paper").formation.touchdown_sink_m == make_scenario("rough_sea").formation.touchdown_sink_m == 0
+    )
+    assert (
+        make_scenario("sea_state_4").formation.touchdown_sink_m
+        == make_scenario("sea_state_6").formation.touchdown_sink_m
+    )
+    assert make_scenario("sea_state_6").formation.touchdown_sink_m == 0.1
     with pytest.raises(ConfigError, match=r"touchdown_sink_m: expected .*got -0.5"):
         dataclasses.replace(FormationConfig(), touchdown_sink_m=-0.5)
+
+
+def test_a_follower_low_over_the_deck_with_its_parent_down_aims_the_sink_below_itself() -> None:
+    base = make_scenario("paper")
+    sink = 0.1
+    sim = SwarmSimulator(base.replace(formation=dataclasses.replace(base.formation, touchdown_sink_m=sink)), seed=0)
+    parents, checked = sim.parents, 0
+    while not sim.done[0] and checked == 0:
+        before, below = sim.state[0].copy(), sim.world.below[0, :, 2].copy()
+        status = sim.status[0].copy()
+        sim.step()
+        for i in range(1, sim.n_drones):
+            p = parents[i]
+            if status[i] == FLYING and status[p] == LANDED and below[i] < FINAL_DESCENT_HEIGHT_M:
+                expected = min(before[p, Z] + sim.offsets[i, 2], before[i, Z] - sink)
+                assert sim.reference[0, i, 2] == expected
+                checked += 1
+    assert checked > 0

@@ -15,15 +15,62 @@ Run from the repository root::
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 
 import numpy as np
 
+from baselines.policies import Policy
 from baselines.rollout import run_batch
 from swarm_env.physics.quadrotor import hover_trim_in_wind
 from swarm_env.swarm.outcomes import Failure, SafetyThresholds, Status, Touchdown
-from swarm_env.swarm.scenario import make_scenario
+from swarm_env.swarm.scenario import ScenarioConfig, make_scenario
 from swarm_env.swarm.simulator import SwarmSimulator
 from training.pretrained import resolve_policy
+
+
+@dataclass(frozen=True)
+class TouchdownTrims:
+    """Every touchdown of a run, and every tilt-limit failure.
+
+    Attributes:
+        air: (K, 3) air velocity at each touching-down drone relative to the deck's, world axes, m/s.
+        trim: (K,) the tilt that holding station in that air needs, deg (0 with drag off).
+        tilt: (K,) the tilt at touchdown, deg.
+        tilt_failures: (F, 3) time (s), height above the deck origin (m) and air speed (m/s) of
+            each drone the step before it passed the tilt limit.
+    """
+
+    air: np.ndarray
+    trim: np.ndarray
+    tilt: np.ndarray
+    tilt_failures: np.ndarray
+
+
+def touchdown_trims(policy: Policy, scenario: ScenarioConfig, seeds: np.ndarray) -> TouchdownTrims:
+    """Run the episodes with these seeds in one batch and record each touchdown's trim tilt."""
+    air_at, yaw_at, tilt_at, failures = [np.zeros((0, 3))], [np.zeros(0)], [np.zeros(0)], [np.zeros((0, 3))]
+    last: dict[str, np.ndarray] = {}
+
+    def record(sim: SwarmSimulator) -> None:
+        if last:
+            new = (sim.status == Status.LANDED) & (last["status"] != Status.LANDED)
+            air_at.append(sim.air[new] - np.repeat(sim.deck[:, None, 3:6], sim.n_drones, 1)[new])
+            yaw_at.append(sim.state[new][:, 8])
+            tilt_at.append(sim.touchdown[new][:, Touchdown.TILT])
+            w, d = np.nonzero((sim.failure == Failure.TILT_LIMIT) & (last["failure"] != Failure.TILT_LIMIT))
+            height = last["state"][w, d, 11] - last["deck"][w, 2]
+            failures.append(np.stack([sim.time[w], height, np.linalg.norm(last["air"][w, d], axis=-1)], -1))
+        last.update(status=sim.status.copy(), failure=sim.failure.copy(), air=sim.air.copy(),
+                    state=sim.state.copy(), deck=sim.deck.copy())  # fmt: skip
+
+    run_batch(policy, scenario, np.asarray(seeds, dtype=np.int64), recorder=record)
+    air, yaw = np.concatenate(air_at), np.concatenate(yaw_at)
+    if scenario.drag.enabled:
+        theta, phi, _ = hover_trim_in_wind(air, yaw, params=scenario.quad, drag=scenario.drag.coefficients)
+        trim = np.degrees(np.arccos(np.cos(theta) * np.cos(phi)))
+    else:  # no drag: holding station in any air needs no tilt
+        trim = np.zeros(len(air))
+    return TouchdownTrims(air=air, trim=trim, tilt=np.concatenate(tilt_at), tilt_failures=np.concatenate(failures))
 
 
 def main() -> None:
@@ -33,32 +80,14 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=1_000_000_000)
     args = parser.parse_args()
-    policy = resolve_policy(args.policy)
     scenario = make_scenario(args.scenario)
-    landed_air, landed_yaw, landed_tilt, tilt_failures = [], [], [], []
-    last: dict[str, np.ndarray] = {}
-
-    def record(sim: SwarmSimulator) -> None:
-        if last:
-            new = (sim.status == Status.LANDED) & (last["status"] != Status.LANDED)
-            landed_air.append(sim.air[new] - np.repeat(sim.deck[:, None, 3:6], sim.n_drones, 1)[new])
-            landed_yaw.append(sim.state[new][:, 8])
-            landed_tilt.append(sim.touchdown[new][:, Touchdown.TILT])
-            failed = (sim.failure == Failure.TILT_LIMIT) & (last["failure"] != Failure.TILT_LIMIT)
-            w, d = np.nonzero(failed)
-            air = np.linalg.norm(last["air"][w, d], axis=-1)
-            height = last["state"][w, d, 11] - last["deck"][w, 2]
-            tilt_failures.append(np.stack([sim.time[w], height, air], -1))
-        last.update(status=sim.status.copy(), failure=sim.failure.copy(), air=sim.air.copy(),
-                    state=sim.state.copy(), deck=sim.deck.copy())  # fmt: skip
-
     seeds = args.seed + np.arange(args.episodes, dtype=np.int64)
-    run_batch(policy, scenario, seeds, recorder=record)
-    air, yaw, tilt = np.concatenate(landed_air), np.concatenate(landed_yaw), np.concatenate(landed_tilt)
-    theta, phi, _ = hover_trim_in_wind(air, yaw, params=scenario.quad, drag=scenario.drag.coefficients)
-    trim = np.degrees(np.arccos(np.cos(theta) * np.cos(phi)))
+    r = touchdown_trims(resolve_policy(args.policy), scenario, seeds)
+    air, trim, tilt = r.air, r.trim, r.tilt
     limit = SafetyThresholds().safe_tilt_deg
     print(f"{args.policy} on {scenario.name}, {args.episodes} episodes from seed {args.seed}: {len(trim)} touchdowns")
+    if not len(trim):
+        return
     speed = np.percentile(np.linalg.norm(air, axis=1), [10, 50, 90]).round(1)
     print(f"  air speed relative to the deck, p10/p50/p90: {speed} m/s")
     print(f"  trim tilt p10/p50/p90: {np.percentile(trim, [10, 50, 90]).round(1)} deg; "
@@ -67,7 +96,7 @@ def main() -> None:
     print(f"  touchdowns in air whose trim exceeds {limit:g} deg: {windy.sum()}, of which tilted beyond it: "
           f"{(windy & (tilt > limit)).sum()}")  # fmt: skip
     print(f"  the other touchdowns: {(~windy).sum()}, of which tilted beyond it: {(~windy & (tilt > limit)).sum()}")
-    fails = np.concatenate(tilt_failures) if tilt_failures else np.zeros((0, 3))
+    fails = r.tilt_failures
     if len(fails):
         t, h, a = (np.percentile(fails[:, k], [10, 50, 90]).round(1) for k in range(3))
         print(f"  tilt-limit failures: {len(fails)}; p10/p50/p90 time {t} s, height above the deck {h} m, air {a} m/s")

@@ -81,10 +81,10 @@ def leader_reference(
 
     The altitude reference is a step from its initial value to the deck height under the slot at
     the landing-command time (less ``FormationConfig.touchdown_sink_m``), passed through Gzr (a
-    first-order filter). The reference velocity
-    of the whole formation is the slot's velocity and the filter's rate; it is passed down the
-    tree with the references (tracking law), because feeding the parent's measured velocity
-    forward instead amplifies oscillations from level to level.
+    first-order filter). The reference velocity of the whole formation is the slot's velocity and
+    the filter's rate; it is passed down the tree with the references (tracking law), because
+    feeding the parent's measured velocity forward instead amplifies oscillations from level to
+    level.
 
     Args:
         pose: the deck pose (16,) as the drones know it, at the start of the step.

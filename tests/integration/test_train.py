@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -176,5 +177,12 @@ def test_every_shipped_training_config_loads(path: Path, monkeypatch: pytest.Mon
     monkeypatch.chdir(_CONFIGS.parents[1])  # their scenario paths are relative to the repository
     config = load_config(path)
     assert config.timesteps > 0 and config.task.scenario.name != ""
-    if path.stem == "all_weather_tilt":
-        assert config.rewards.touchdown_tilt == 10.0
+
+
+def test_the_tilt_slope_run_is_the_shipped_config_with_one_override(monkeypatch: pytest.MonkeyPatch) -> None:
+    # README, "every combination tried": --config training/configs/all_weather.toml --set rewards.touchdown_tilt=10
+    monkeypatch.chdir(_CONFIGS.parents[1])
+    shipped = load_config(_CONFIGS / "all_weather.toml")
+    tilt = load_config(_CONFIGS / "all_weather.toml", ["rewards.touchdown_tilt=10"])
+    assert tilt.rewards.touchdown_tilt == 10.0 and shipped.rewards.touchdown_tilt == 0.0
+    assert dataclasses.replace(tilt, rewards=shipped.rewards) == shipped

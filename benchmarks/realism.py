@@ -8,18 +8,24 @@
   rough_sea's sinusoids), the wind (mean wind, turbulence, air wake, drag), the rotors (lag,
   allocation, ground effect), the sensing (drones, deck, links). The parts interact (a bigger
   step body costs more than its pieces), so the parts do not add up to the whole exactly;
+* **touchdown over whole episodes** (:func:`bench_touchdown_episodes`): the timed steps above
+  start from a reset, with every drone in flight, so they price the contact model's check only.
+  Here whole ``sea_state_6`` episodes run (approach, descent, contact sub-steps, the dwell, the
+  ride of landed drones) with the physical touchdown and with the instant one, in
+  microseconds per world-step actually run (a world stops stepping when it is done);
 * **PettingZoo env on sea_state_6**: env steps/s over one episode (:func:`~benchmarks.cases.bench_parallel_env`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 from benchmarks.cases import bench_parallel_env
 from benchmarks.timing import time_repeats
 
-__all__ = ["REALISM_PARTS", "bench_realism", "realism_variants"]
+__all__ = ["REALISM_PARTS", "bench_realism", "bench_touchdown_episodes", "realism_variants"]
 
 #: The parts whose cost is measured, and the scenario sections each switches off.
 REALISM_PARTS: dict[str, tuple[str, ...]] = {
@@ -71,6 +77,44 @@ def _step_time(scenario: Any, n_worlds: int, steps: int, repeats: int) -> tuple[
     return timing.best_s / (n_worlds * steps), timing.median_s / (n_worlds * steps)
 
 
+def bench_touchdown_episodes(n_worlds: int = 256, *, repeats: int = 2, max_steps: int | None = None) -> dict[str, Any]:
+    """Whole ``sea_state_6`` episodes with the physical touchdown and with the instant one (see the module doc).
+
+    Returns:
+        ``{"n_worlds", "physical_us_per_world_step", "instant_us_per_world_step", "world_steps":
+        {"physical", "instant"}, "contact_share"}``: the best of ``repeats`` for each, and the
+        physical model's share of its step, ``1 - instant / physical``.
+    """
+    import time
+
+    from swarm_env.swarm.simulator import SwarmSimulator
+
+    variants = realism_variants()
+    out: dict[str, Any] = {"n_worlds": n_worlds, "repeats": repeats, "world_steps": {}}
+    instant = variants["touchdown (gear contact, land detector)"]
+    for label, scenario in (("physical", variants["all"]), ("instant", instant)):
+        sim = SwarmSimulator(scenario, n_worlds, seed=0)
+        sim.step()  # compile, or load the cache
+        limit = scenario.max_steps if max_steps is None else max_steps
+        best = math.inf
+        for _ in range(repeats):
+            sim.reset(seeds=0)
+            world_steps = 0
+            started = time.perf_counter()
+            for _ in range(limit):
+                running = ~(sim.done | sim.truncated)
+                n = int(running.sum())
+                if n == 0:
+                    break
+                sim.step(active=running)
+                world_steps += n
+            best = min(best, (time.perf_counter() - started) / world_steps)
+        out[f"{label}_us_per_world_step"] = best * 1e6
+        out["world_steps"][label] = world_steps
+    out["contact_share"] = 1.0 - out["instant_us_per_world_step"] / out["physical_us_per_world_step"]
+    return out
+
+
 def bench_realism(
     n_worlds: int = 1024, *, steps: int = 200, repeats: int = 3, pz_max_cycles: int | None = None
 ) -> dict[str, Any]:
@@ -78,7 +122,8 @@ def bench_realism(
 
     Returns:
         ``{"n_worlds", "drone_steps_per_s", "drone_steps_per_s_median", "paper_drone_steps_per_s",
-        "parts": {part: us_per_world_step}, "parallel_env": {...}}``.
+        "parts": {part: us_per_world_step}, "parallel_env": {...}, "touchdown_episodes": {...}}``
+        (:func:`bench_touchdown_episodes`, on at most 256 worlds).
     """
     from swarm_env.swarm.scenario import make_scenario
 
@@ -91,6 +136,7 @@ def bench_realism(
         without, _ = _step_time(variants[part], n_worlds, steps, repeats)
         parts[part] = (best - without) * 1e6
     pz = bench_parallel_env(repeats=min(repeats, 3), max_cycles=pz_max_cycles, scenario="sea_state_6")
+    episodes = bench_touchdown_episodes(min(n_worlds, 256), repeats=min(repeats, 2), max_steps=pz_max_cycles)
     return {
         "n_worlds": n_worlds,
         "steps_timed": steps,
@@ -101,4 +147,5 @@ def bench_realism(
         "paper_drone_steps_per_s": n_drones / paper,
         "parts_us_per_world_step": parts,
         "parallel_env": pz,
+        "touchdown_episodes": episodes,
     }

@@ -279,6 +279,11 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
             re["drone_steps_per_s_median"], "drone-steps/s", check, note)  # fmt: skip
         for part, cost in re["parts_us_per_world_step"].items():
             add(f"  cost of {part}", cost, None, "us/world-step", note="sea_state_6 minus the part")
+        te = re["touchdown_episodes"]
+        note = (f"physical {te['physical_us_per_world_step']:.2f} vs instant {te['instant_us_per_world_step']:.2f}"
+                " us/world-step, approach to the end of the dwell")  # fmt: skip
+        add(f"  touchdown over whole episodes, {te['n_worlds']} worlds", te["contact_share"] * 100, None,
+            "% of the step", note=note)  # fmt: skip
         pzr = re["parallel_env"]
         check = _verdict("parallel_env_sea_state_6", pzr["steps_per_s"], None)
         if report["sizes"]["pz_max_cycles"] is not None:
@@ -292,6 +297,8 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
 def _cell(value: Any, unit: str) -> str:
     if unit == "us/world-step" and value is not None:
         return f"{fmt(value, '+.3f')} us/world-step"
+    if unit == "% of the step" and value is not None:
+        return f"{fmt(value, '.1f')} % of the step"
     if value is None or unit not in ("MB", "MB growth"):
         return _si(value, unit)
     return f"{fmt(value, '+.2f' if unit == 'MB growth' else '.1f')} MB"

@@ -26,11 +26,14 @@ from baselines.evaluate import RECORD_FIELDS, EvalResult
 from baselines.io import write_json_atomic, write_text_atomic
 from baselines.outputs import OutputDir, claim_output_dir
 from baselines.text import fmt
+from swarm_env.swarm.outcomes import PHYSICAL_TOUCHDOWN_FIELDS
 
 __all__ = [
     "EVAL_FILES",
+    "OUTCOME_ROWS",
     "format_comparison",
     "label_results",
+    "physical_touchdown",
     "write_episodes_csv",
     "write_outputs",
     "write_summary_json",
@@ -170,11 +173,50 @@ _ROWS: tuple[tuple[str, Any], ...] = (
 )
 
 
+#: Outcomes the physical touchdown model alone decides (a landed drone's verdicts and the losses on the deck).
+_PHYSICAL_OUTCOMES = ("hard", "unsettled", "tipped", "slid_off", "gear_fail")
+#: Outcome rows of a physical-model scenario's table, in order; every other failure goes in one row after them.
+OUTCOME_ROWS = ("safe", "hard", "unsettled", "tipped", "slid_off", "gear_fail")
+
+
+def physical_touchdown(entry: dict[str, Any]) -> bool:
+    """Whether a summary entry comes from the physical touchdown model.
+
+    The instant model writes none of the physical record's fields and none of its outcomes, so an
+    entry holding any of them is physical; a physical run in which no drone touched down reads as
+    instant (its table then has no touchdown to break down anyway).
+    """
+    return any(key in entry for key in PHYSICAL_TOUCHDOWN_FIELDS) or any(
+        entry.get("outcomes", {}).get(name) for name in _PHYSICAL_OUTCOMES
+    )
+
+
+def _share(entry: dict[str, Any], count: int) -> str:
+    return f"{count / entry['n_drone_episodes']:.3f}"
+
+
+def _other_failures_cell(entry: dict[str, Any]) -> str:
+    counts = entry.get("outcomes", {})
+    others = {name: n for name, n in counts.items() if name not in (*OUTCOME_ROWS, "unsafe") and n}
+    if not others:
+        return _share(entry, 0)
+    return f"{_share(entry, sum(others.values()))} ({', '.join(f'{k} {n}' for k, n in others.items())})"
+
+
+_OUTCOME_TABLE_ROWS: tuple[tuple[str, Any], ...] = (
+    *((f"{name.upper()} share", lambda e, n=name: _share(e, e.get("outcomes", {}).get(n, 0))) for name in OUTCOME_ROWS),
+    ("other outcomes share", _other_failures_cell),
+)
+
+
 def format_comparison(results: Sequence[EvalResult]) -> str:
     """Side-by-side tables, one per scenario: a column per policy, a row per metric.
 
     Rates and means show ``value [95 % interval]`` (episode bootstrap; no interval when every
-    episode is the same one).
+    episode is the same one). A scenario with the physical touchdown model (:func:`physical_touchdown`)
+    also shows the share of drone-episodes ending in each outcome of :data:`OUTCOME_ROWS` (``SAFE``,
+    ``HARD``, ``UNSETTLED``, ``TIPPED``, ``SLID_OFF``, ``GEAR_FAIL``) and of every other outcome together
+    (in-flight failures, timeouts; their counts in brackets); the instant model's table is v0.1's.
     """
     blocks = []
     scenarios = list(dict.fromkeys(r.scenario for r in results))
@@ -187,6 +229,8 @@ def format_comparison(results: Sequence[EvalResult]) -> str:
         )
         rows = [["metric", *(e["policy"] for e in entries)]]
         rows += [[label, *(cell(e) for e in entries)] for label, cell in _ROWS]
+        if any(physical_touchdown(e) for e in entries):
+            rows += [[label, *(cell(e) for e in entries)] for label, cell in _OUTCOME_TABLE_ROWS]
         widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
         lines = [title]
         for k, row in enumerate(rows):

@@ -309,15 +309,21 @@ def format_table(metrics: dict[str, Any]) -> str:
 
     Columns: id, paper name (L, f1..f9), parent's paper name, landed, touchdown time,
     landing error, normal and tangential touchdown speed, impact energy, touchdown deck x
-    and y, tilt, failure; ``-`` where a value does not apply.
+    and y, tilt, failure; ``-`` where a value does not apply; with the physical touchdown model, each
+    drone's outcome (``safe``, ``hard``, ``tipped``...) last.
 
     Raises:
         KeyError: if ``metrics`` lacks ``"drones"`` or a drone lacks a key of :data:`DRONE_FIELDS`.
     """
-    header = "  ".join(f"{h:>{w}}" if i > 3 else f"{h:<{w}}" for i, (h, w, _) in enumerate(_COLUMNS))
+    columns: tuple[tuple[str, int, Any], ...] = _COLUMNS
+    physical = ("hard", "unsettled", "tipped", "slid_off", "gear_fail")
+    if any(d.get("peak_accel_g") is not None or d.get("outcome") in physical for d in metrics["drones"]):
+        # the physical touchdown model decided the outcomes: show each drone's (the instant model's table is v0.1's)
+        columns = (*_COLUMNS, ("outcome", 9, lambda d: d.get("outcome") or "-"))
+    header = "  ".join(f"{h:>{w}}" if i > 3 else f"{h:<{w}}" for i, (h, w, _) in enumerate(columns))
     lines = [header, "-" * len(header)]
     for drone in metrics["drones"]:
-        cells = (f"{fmt(drone)!s:>{w}}" if i > 3 else f"{fmt(drone)!s:<{w}}" for i, (_, w, fmt) in enumerate(_COLUMNS))
+        cells = (f"{fmt(drone)!s:>{w}}" if i > 3 else f"{fmt(drone)!s:<{w}}" for i, (_, w, fmt) in enumerate(columns))
         lines.append("  ".join(cells).rstrip())
     return "\n".join(lines)
 

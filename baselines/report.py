@@ -209,6 +209,47 @@ _OUTCOME_TABLE_ROWS: tuple[tuple[str, Any], ...] = (
 )
 
 
+def _recovery(entry: dict[str, Any], part: str, key: str) -> Any:
+    return entry["recovery"][part][key]
+
+
+def _recovery_rate_cell(entry: dict[str, Any], key: str, spec: str) -> str:
+    inside = entry["recovery"]["in_envelope"]
+    value = inside[key]
+    return "-" if value is None else f"{fmt(value, spec)}{_interval(inside[f'{key}_ci95'], spec)}"
+
+
+def _losses_cell(entry: dict[str, Any]) -> str:
+    losses = {k: n for k, n in entry["recovery"]["in_envelope"]["losses"].items() if k != "total" and n}
+    return ", ".join(f"{k} {n}" for k, n in losses.items()) if losses else "none"
+
+
+def _quantile_cell(entry: dict[str, Any], key: str) -> str:
+    q = entry["recovery"]["in_envelope"][key]
+    return f"{fmt(q['p50'], '.1f')} / {fmt(q['p95'], '.1f')}"
+
+
+def _outside_cell(entry: dict[str, Any]) -> str:
+    out = entry["recovery"]["out_of_envelope"]
+    return f"{out['episodes']} ep: {out['landing_attempts']} attempts, {out['holds']} holds, {out['losses']} lost"
+
+
+_RECOVERY_ROWS: tuple[tuple[str, Any], ...] = (
+    (
+        "envelope go / hold / no-fly [episodes]",
+        lambda e: " / ".join(str(n) for n in e["recovery"]["envelope"].values()),
+    ),
+    ("in envelope: SAFE rate of attempts", lambda e: _recovery_rate_cell(e, "safe_rate", ".3f")),
+    ("in envelope: losses per 1000 recoveries", lambda e: _recovery_rate_cell(e, "losses_per_1000", ".1f")),
+    ("in envelope: losses", _losses_cell),
+    ("in envelope: all recovered in budget", lambda e: _recovery_rate_cell(e, "all_recovered_share", ".3f")),
+    ("in envelope: makespan p50 / p95 [s]", lambda e: _quantile_cell(e, "makespan_s")),
+    ("in envelope: clearance to touchdown p50 / p95 [s]", lambda e: _quantile_cell(e, "clearance_to_touchdown_s")),
+    ("in envelope: wave-offs per recovery", lambda e: fmt(_recovery(e, "in_envelope", "waveoffs_per_recovery"), ".3f")),
+    ("out of envelope", _outside_cell),
+)
+
+
 def format_comparison(results: Sequence[EvalResult]) -> str:
     """Side-by-side tables, one per scenario: a column per policy, a row per metric.
 
@@ -217,6 +258,11 @@ def format_comparison(results: Sequence[EvalResult]) -> str:
     also shows the share of drone-episodes ending in each outcome of :data:`OUTCOME_ROWS` (``SAFE``,
     ``HARD``, ``UNSETTLED``, ``TIPPED``, ``SLID_OFF``, ``GEAR_FAIL``) and of every other outcome together
     (in-flight failures, timeouts; their counts in brackets); the instant model's table is v0.1's.
+    An entry with a ``"recovery"`` report (:mod:`baselines.recovery_report`: scenarios with the recovery
+    procedure on) adds its rows: the envelope's verdicts, the in-envelope SAFE rate of the attempted
+    recoveries, losses per 1000 recoveries and their kinds, the share of episodes recovering every
+    drone within the budget, makespan and clearance-to-touchdown p50 / p95, wave-offs per recovery,
+    and out of envelope the landing attempts, holds and losses.
     """
     blocks = []
     scenarios = list(dict.fromkeys(r.scenario for r in results))
@@ -231,6 +277,8 @@ def format_comparison(results: Sequence[EvalResult]) -> str:
         rows += [[label, *(cell(e) for e in entries)] for label, cell in _ROWS]
         if any(physical_touchdown(e) for e in entries):
             rows += [[label, *(cell(e) for e in entries)] for label, cell in _OUTCOME_TABLE_ROWS]
+        if any("recovery" in e for e in entries):
+            rows += [[label, *(cell(e) if "recovery" in e else "-" for e in entries)] for label, cell in _RECOVERY_ROWS]
         widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
         lines = [title]
         for k, row in enumerate(rows):

@@ -3,6 +3,7 @@ and the physical touchdown's outcome rows of the evaluation table (baselines.rep
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -182,3 +183,19 @@ def test_reproduce_table_shows_each_drones_outcome_for_the_physical_model_only()
     assert header.split()[-1] == "outcome" and [line.split()[-1] for line in lines] == ["safe", "tipped", "hard"]
     instant = format_table({"drones": [drone(0, "safe", None), drone(1, "water", None)]})
     assert "outcome" not in instant
+
+
+def test_table_shows_the_recovery_rows_when_the_entry_has_a_report() -> None:
+    result = _entry([Verdict.SAFE] * 3, [0, 0, 0], physical=True)
+    plain = format_comparison([result])
+    assert "losses per 1000" not in plain
+    summary = {**result.summary, "recovery": recovery_summary(_records())}
+    table = format_comparison([dataclasses.replace(result, summary=summary)])
+    rows = {c[0]: c[-1] for c in (re.split(r"\s{2,}", line) for line in table.splitlines())}
+    assert rows["envelope go / hold / no-fly [episodes]"] == "3 / 0 / 1"
+    assert rows["in envelope: SAFE rate of attempts"].startswith("0.818 [")
+    assert rows["in envelope: losses per 1000 recoveries"].startswith("83.3 [")
+    assert rows["in envelope: losses"] == "tipped 1"
+    assert rows["in envelope: makespan p50 / p95 [s]"] == "48.5 / 49.0"
+    assert rows["in envelope: wave-offs per recovery"] == "0.250"
+    assert rows["out of envelope"] == "1 ep: 0 attempts, 3 holds, 1 lost"

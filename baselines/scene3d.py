@@ -87,7 +87,7 @@ def scene_limits(frames: EpisodeFrames) -> SceneLimits:
     finite = np.where(np.isfinite(frames.positions), frames.positions, np.nan)
     rel = np.concatenate([finite[..., :2] - origin, corners[..., :2] - origin], axis=1).reshape(-1, 2)
     lo, hi = np.nanmin(rel, axis=0) - _MARGIN_M, np.nanmax(rel, axis=0) + _MARGIN_M
-    water = float(frames.scenario.deck.water_level)
+    water = float(frames.scenario.water_level)
     z_lo = min(water, float(np.nanmin(corners[..., 2]))) - 0.5
     z_hi = max(float(np.nanmax(finite[..., 2])) if np.isfinite(finite[..., 2]).any() else 0.0, water + 2.0) + 1.0
     return SceneLimits((float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1])), (z_lo, z_hi))
@@ -114,7 +114,8 @@ class SceneRenderer:
         ax.view_init(elev=24.0, azim=-62.0)
         ax.computed_zorder = False  # the sea, then the deck, then what is on and above it
         self.extent = scenario.deck.extent
-        self.water_level = float(scenario.deck.water_level)
+        # the sea's level, not the deck's: with a ship the deck stands ``ship.deck_height_m`` above it
+        self.water_level = float(scenario.water_level)
         n = scenario.formation.n_drones
         self.names = ["L"] + [f"f{i}" for i in range(1, n)]
         self.water = Poly3DCollection([np.zeros((4, 3))], facecolor=_WATER, edgecolor="none", zorder=0)

@@ -3,7 +3,9 @@
 The deck is drawn from its pose (:data:`~swarm_env.physics.deck.DECK_POSE_NAMES`): its four
 corners are placed with :func:`~swarm_env.physics.deck.deck_points`, so the top view shows the
 rectangle turned by the deck's heading and the side view (world x against z) shows its profile,
-heaving, pitched and rolled. A wind arrow (the mean air velocity's horizontal part) is drawn in
+heaving, pitched and rolled, over the water line at the sea's level
+(:attr:`~swarm_env.swarm.scenario.ScenarioConfig.water_level`: with a ship, the flight deck
+stands ``ship.deck_height_m`` above it). A wind arrow (the mean air velocity's horizontal part) is drawn in
 the top view when a wind is given.
 """
 
@@ -68,7 +70,8 @@ class SwarmRenderer:
             FigureCanvasAgg(self.fig)
         self.top, self.side = self.fig.subplots(2, 1, height_ratios=(2, 1))
         self.extent = scenario.deck.extent
-        self.water_level = float(scenario.deck.water_level)
+        # the sea's level, not the deck's: with a ship the deck stands ``ship.deck_height_m`` above it
+        self.water_level = float(scenario.water_level)
         self.labels = ["L"] + [f"f{i}" for i in range(1, scenario.formation.n_drones)]
 
     def draw(
@@ -117,7 +120,7 @@ class SwarmRenderer:
         side.add_patch(self._plt.Polygon(corners[:, [0, 2]], closed=True, facecolor="0.6", edgecolor="0.3", lw=1.5))
         side.scatter(pos[:, 0], pos[:, 2], c=colours, s=20)
         side.set_xlim(*xlim)
-        side.set_ylim(min(-2.0, float(corners[:, 2].min()) - 1.0), 12)
+        side.set_ylim(min(-2.0, self.water_level - 1.0, float(corners[:, 2].min()) - 1.0), 12)
         side.set_xlabel("x (m)")
         side.set_ylabel("z (m)")
         self.fig.canvas.draw()

@@ -139,6 +139,50 @@ def test_render_draws_the_wind_arrow_and_the_deck_profile() -> None:
     assert not np.array_equal(renderer.draw(sim.state[0], sim.status[0], tilted, sim.slots, 0.0), still)
 
 
+def _level_pose(z: float) -> np.ndarray:
+    """A deck pose at height ``z``, level, heading 0 (``DECK_POSE_NAMES``)."""
+    pose = np.zeros(N_POSE)
+    pose[2] = z
+    pose[10:14] = (1.0, 0.0, 1.0, 0.0)  # cos and sin of roll and pitch
+    pose[14:16] = heading_trig(0.0)
+    return pose
+
+
+@pytest.mark.parametrize(("name", "sea_level"), [("paper", 0.0), ("sea_state_4", -5.0)])
+def test_render_draws_the_sea_at_the_water_level_below_a_flight_deck(name: str, sea_level: float) -> None:
+    # with a ship the flight deck stands ShipConfig.deck_height_m (5 m) above the water, not at it
+    sc = make_scenario(name)
+    assert sc.water_level == sea_level and sc.deck.initial_position[2] == 0.0
+    renderer = SwarmRenderer(sc)
+    state = np.zeros((10, 12))
+    state[:, 11] = 8.0
+    renderer.draw(state, np.zeros(10, dtype=np.int64), _level_pose(0.0), np.zeros((10, 2)), 0.0)
+    lines = [np.asarray(line.get_ydata(), dtype=float) for line in renderer.side.get_lines()]
+    assert [float(y[0]) for y in lines if np.ptp(y) == 0.0] == [sea_level]  # the one water line, at sea level
+    assert renderer.side.get_ylim()[0] < sea_level  # and in view
+
+
+def test_the_video_draws_the_sea_at_the_water_level_below_a_flight_deck() -> None:
+    from baselines.scene3d import EpisodeFrames, SceneRenderer, scene_limits
+
+    sc = make_scenario("sea_state_4")
+    positions = np.zeros((1, 10, 3))
+    positions[..., 2] = 8.0
+    frames = EpisodeFrames(
+        scenario=sc, label="test", seed=0, fps=1.0, speed=1.0, time=np.zeros(1), positions=positions,
+        status=np.zeros((1, 10), dtype=np.int64), deck=_level_pose(0.0)[None], slots=np.zeros((10, 2)), wind=None,
+    )  # fmt: skip
+    limits = scene_limits(frames)
+    assert limits.z[0] == pytest.approx(-5.5)  # the box holds the sea, 0.5 m below it
+    renderer = SceneRenderer(sc)
+    drawn: list[np.ndarray] = []
+    set_verts = renderer.water.set_verts
+    renderer.water.set_verts = lambda verts, *a, **k: (drawn.append(np.asarray(verts)), set_verts(verts, *a, **k))
+    renderer.draw(frames, 0, limits)
+    assert len(drawn) == 1 and drawn[0].shape == (1, 4, 3)
+    np.testing.assert_array_equal(drawn[0][0, :, 2], -5.0)  # the water's z: 5 m below the deck
+
+
 def test_env_renders_a_windy_scenario() -> None:
     env = swarm_env.parallel_env(scenario="sea_state_4", render_mode="rgb_array", max_cycles=5)
     env.reset(seed=0)

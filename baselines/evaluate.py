@@ -23,12 +23,20 @@ rates over all drone-episodes, for each touchdown quantity over the drones that 
 every episode is the same one), ``failures`` (every reason, zeros included),
 ``mean_episode_time_s``, ``distinct_episodes`` and ``wall_time_s``, the only value that
 differs between two runs with the same seed.
+
+With the scenario's recovery procedure on (``[recovery] enabled = true``), each record also has the
+drone's ``phase`` at the end, its last clearance time ``t_cleared_s``, its ``waveoffs``, whether it was
+``recovered`` (landed within the budget), and its episode's ``envelope`` verdict, ``in_envelope`` and
+``makespan_s`` (:data:`RECOVERY_RECORD_FIELDS`, after the other columns of ``episodes.csv``), and the
+summary entry has a ``"recovery"`` report (:mod:`baselines.recovery_report`); without it neither
+appears, so the paper's outputs are unchanged.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -36,6 +44,7 @@ import numpy as np
 
 from baselines.policies import Policy
 from baselines.policy_specs import resolve_policy
+from baselines.recovery_report import recovery_report
 from baselines.rollout import Rollout, available_cpus, run_episodes
 from baselines.statistics import STAT_METRICS, summarise
 from swarm_env import validation as v
@@ -43,7 +52,15 @@ from swarm_env.swarm.outcomes import PHYSICAL_TOUCHDOWN_FIELDS, TOUCHDOWN_FIELDS
 from swarm_env.swarm.scenario import ScenarioConfig, make_scenario
 from swarm_env.swarm.seeding import validate_seed
 
-__all__ = ["RECORD_FIELDS", "DroneEpisode", "EvalResult", "drone_episodes", "eval_result", "evaluate"]
+__all__ = [
+    "RECORD_FIELDS",
+    "RECOVERY_RECORD_FIELDS",
+    "DroneEpisode",
+    "EvalResult",
+    "drone_episodes",
+    "eval_result",
+    "evaluate",
+]
 
 _DEFAULT_BATCH = 1000
 
@@ -90,10 +107,20 @@ class DroneEpisode:
     slide_index: float | None = None
     tip_index: float | None = None
     feet_on_deck: float | None = None
+    # the recovery procedure's record (None without it): per drone, then the episode's
+    phase: str | None = None
+    t_cleared_s: float | None = None
+    waveoffs: int | None = None
+    recovered: bool | None = None
+    envelope: str | None = None
+    in_envelope: bool | None = None
+    makespan_s: float | None = None
 
 
-#: Columns of ``episodes.csv``, in order.
-RECORD_FIELDS = tuple(f.name for f in fields(DroneEpisode))
+#: The recovery procedure's columns, after :data:`RECORD_FIELDS` in ``episodes.csv`` when the scenario has it on.
+RECOVERY_RECORD_FIELDS = ("phase", "t_cleared_s", "waveoffs", "recovered", "envelope", "in_envelope", "makespan_s")
+#: Columns of ``episodes.csv``, in order (and :data:`RECOVERY_RECORD_FIELDS` with recovery on).
+RECORD_FIELDS = tuple(f.name for f in fields(DroneEpisode) if f.name not in RECOVERY_RECORD_FIELDS)
 #: The touchdown columns of a record, by their outcome names.
 _TOUCHDOWN_COLUMNS = (
     "touchdown_time_s", "landing_error_m", "normal_speed_mps", "tangential_speed_mps", "impact_energy_j",
@@ -147,6 +174,7 @@ def drone_episodes(
     columns = [rec.field(name).tolist() for name in _TOUCHDOWN_COLUMNS]
     physical = [rec.touchdown[..., TOUCHDOWN_FIELDS[name]].tolist() for name in PHYSICAL_TOUCHDOWN_FIELDS]
     seeds = rollout.seeds.tolist()
+    recovery = _recovery_columns(rollout)
     out = []
     for e in range(len(landed)):
         for i in range(len(ids)):
@@ -159,9 +187,29 @@ def drone_episodes(
                     policy=policy, scenario=config.name, episode=e, seed=int(seeds[e]), drone=ids[i], role=roles[i],
                     level=int(levels[i]), landed=ok, safe=bool(safe[e][i]), on_slot=bool(on_slot[e][i]),
                     failure=str(names[e][i]), outcome=str(verdicts[e][i]), **values,
+                    **({} if recovery is None else recovery(e, i)),
                 )
             )  # fmt: skip
     return tuple(out)
+
+
+def _recovery_columns(rollout: Rollout) -> Callable[[int, int], dict[str, Any]] | None:
+    """The recovery columns of drone ``i`` in episode ``e``, or ``None`` without the recovery procedure."""
+    rec = getattr(rollout.records, "recovery", None)
+    if rec is None:
+        return None
+    phase, cleared = rec.phase_labels.tolist(), rec.t_cleared.tolist()
+    waveoffs, recovered = rec.waveoffs.tolist(), rec.recovered.tolist()
+    envelope, inside, makespan = rec.envelope_labels.tolist(), rec.in_envelope.tolist(), rec.makespan_s.tolist()
+
+    def columns(e: int, i: int) -> dict[str, Any]:
+        return {
+            "phase": str(phase[e][i]), "t_cleared_s": cleared[e][i] if math.isfinite(cleared[e][i]) else None,
+            "waveoffs": int(waveoffs[e][i]), "recovered": bool(recovered[e][i]), "envelope": str(envelope[e]),
+            "in_envelope": bool(inside[e]), "makespan_s": makespan[e] if math.isfinite(makespan[e]) else None,
+        }  # fmt: skip
+
+    return columns
 
 
 def evaluate(
@@ -239,5 +287,8 @@ def eval_result(
         **summarise(rollout.records, rollout.episode_time, thresholds),
         "wall_time_s": wall,
     }
+    report = recovery_report(rollout.records, thresholds, intervals=entry["distinct_episodes"] > 1)
+    if report is not None:  # only with the recovery procedure on: paper and rough_sea entries are v0.2's
+        entry["recovery"] = report
     records = drone_episodes(policy.name, config, rollout, thresholds)
     return EvalResult(policy.name, config.name, episodes, seed, thresholds, records, entry)

@@ -48,8 +48,9 @@ import numpy as np
 from scipy import stats
 
 from baselines.statistics import episode_rate_interval
+from swarm_env.swarm.outcomes import OutcomeRecords, SafetyThresholds, Touchdown
 
-__all__ = ["LOSS_KINDS", "NOT_LOSSES", "RecoveryRecords", "loss_kind", "recovery_summary"]
+__all__ = ["LOSS_KINDS", "NOT_LOSSES", "RecoveryRecords", "loss_kind", "recovery_report", "recovery_summary"]
 
 #: Kinds of loss the report counts apart; ``other`` is every other failure (tilt limit, out of the
 #: arena, a non-finite state).
@@ -229,3 +230,25 @@ def recovery_summary(
         "in_envelope": _in_envelope(records, inside, intervals),
         "out_of_envelope": _out_of_envelope(records, ~inside),
     }
+
+
+def recovery_report(
+    records: OutcomeRecords, thresholds: SafetyThresholds | None = None, *, intervals: bool = True
+) -> dict[str, Any] | None:
+    """The ``"recovery"`` entry of a rollout's outcome records, ``None`` without the recovery procedure.
+
+    Args:
+        records: the outcomes (E, N); their ``recovery`` record (the simulator's phase, clearance times,
+            wave-offs, recovered flags, envelope verdicts, makespans) is ``None`` with recovery off.
+        thresholds: the instant model's safe rule (the physical model's verdict decides otherwise).
+        intervals: compute 95 % intervals.
+    """
+    rec = getattr(records, "recovery", None)
+    if rec is None:
+        return None
+    report = RecoveryRecords(
+        outcome=records.outcome_names(thresholds), touchdown_time_s=records.touchdown[..., Touchdown.TIME],
+        t_cleared=rec.t_cleared, waveoffs=rec.waveoffs, recovered=rec.recovered, in_envelope=rec.in_envelope,
+        envelope=rec.envelope, makespan_s=rec.makespan_s,
+    )  # fmt: skip
+    return recovery_summary(report, intervals=intervals, clearance=rec.clearance, information=rec.information)

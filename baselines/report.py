@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines.evaluate import RECORD_FIELDS, EvalResult
+from baselines.evaluate import RECORD_FIELDS, RECOVERY_RECORD_FIELDS, EvalResult
 from baselines.io import write_json_atomic, write_text_atomic
 from baselines.outputs import OutputDir, claim_output_dir
 from baselines.text import fmt
@@ -90,13 +90,18 @@ def _csv_cell(value: Any) -> Any:
 
 
 def write_episodes_csv(path: str | Path, results: Sequence[EvalResult]) -> Path:
-    """Write every record of ``results`` as CSV (header :data:`RECORD_FIELDS`; empty cell for none; true/false)."""
+    """Write every record of ``results`` as CSV (header :data:`RECORD_FIELDS`, then
+    :data:`~baselines.evaluate.RECOVERY_RECORD_FIELDS` when a result has a recovery report; empty cell for
+    none; true/false)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(RECORD_FIELDS)
+    # the recovery columns only when some scenario has the procedure on (the paper's file is v0.2's)
+    recovery = any("recovery" in r.summary for r in results)
+    header = (*RECORD_FIELDS, *RECOVERY_RECORD_FIELDS) if recovery else RECORD_FIELDS
+    writer.writerow(header)
     for result in results:
         for rec in result.records:
-            writer.writerow([_csv_cell(getattr(rec, name)) for name in RECORD_FIELDS])
+            writer.writerow([_csv_cell(getattr(rec, name)) for name in header])
     return write_text_atomic(path, buffer.getvalue())
 
 

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import types
 
 import numpy as np
 import pytest
 from scipy import stats
 
 from baselines.evaluate import EvalResult
-from baselines.recovery_report import LOSS_KINDS, RecoveryRecords, loss_kind, recovery_summary
+from baselines.recovery_report import LOSS_KINDS, RecoveryRecords, loss_kind, recovery_report, recovery_summary
 from baselines.report import format_comparison, physical_touchdown
 from baselines.reproduce import format_table
 from baselines.statistics import summarise
@@ -199,3 +200,24 @@ def test_table_shows_the_recovery_rows_when_the_entry_has_a_report() -> None:
     assert rows["in envelope: makespan p50 / p95 [s]"] == "48.5 / 49.0"
     assert rows["in envelope: wave-offs per recovery"] == "0.250"
     assert rows["out of envelope"] == "1 ep: 0 attempts, 3 holds, 1 lost"
+
+
+def test_rollout_records_without_recovery_give_no_report_and_with_it_the_hand_counts() -> None:
+    plain = _entry([Verdict.SAFE] * 3, [0, 0, 0], physical=True)
+    status = np.full((1, 3), Status.LANDED, dtype=np.int8)
+    records = OutcomeRecords(status=status, failure=np.zeros((1, 3), np.int8), touchdown=np.zeros((1, 3, N_TOUCHDOWN)))
+    assert recovery_report(records) is None and "recovery" not in plain.summary
+    syn = _records()
+    # the simulator's recovery record as the rollout carries it (swarm_env.swarm.outcomes.RecoveryRecord)
+    sim_record = types.SimpleNamespace(
+        t_cleared=syn.t_cleared, waveoffs=syn.waveoffs, recovered=syn.recovered, in_envelope=syn.in_envelope,
+        envelope=np.array([0, 0, 0, 2], dtype=np.int8), makespan_s=syn.makespan_s, clearance="lull",
+        information="deck history",
+    )  # fmt: skip
+    touchdown = np.full((4, 4, N_TOUCHDOWN), NAN)
+    touchdown[..., Touchdown.TIME] = syn.touchdown_time_s
+    outcomes = types.SimpleNamespace(
+        recovery=sim_record, touchdown=touchdown, outcome_names=lambda thresholds=None: syn.outcome
+    )
+    report = recovery_report(outcomes)  # type: ignore[arg-type]
+    assert report == recovery_summary(syn, clearance="lull", information="deck history")

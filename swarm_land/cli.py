@@ -37,7 +37,7 @@ from baselines.runs import (
     scenario_argument,
     seed_argument,
 )
-from swarm_land import robustness
+from swarm_land import envelope, robustness
 from swarm_land.vocabulary import LAWS, ON_SLOT_ERROR_M, SAFE_NORMAL_SPEED_MPS, SAFE_TILT_DEG, SCENARIO_PRESETS
 
 if TYPE_CHECKING:
@@ -411,6 +411,7 @@ COMMANDS: dict[str, Command] = {
         run=_run_export,
     ),
     "robustness": Command(help=robustness.HELP, add_arguments=robustness.add_arguments, run=robustness.run),
+    "envelope": Command(help=envelope.HELP, add_arguments=envelope.add_arguments, run=envelope.run),
 }
 
 

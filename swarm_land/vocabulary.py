@@ -8,7 +8,7 @@ checks that they agree.
 
 from __future__ import annotations
 
-__all__ = ["LAWS", "ON_SLOT_ERROR_M", "SAFE_NORMAL_SPEED_MPS", "SAFE_TILT_DEG", "SCENARIO_PRESETS"]
+__all__ = ["ENVELOPE_VERDICTS", "LAWS", "ON_SLOT_ERROR_M", "SAFE_NORMAL_SPEED_MPS", "SAFE_TILT_DEG", "SCENARIO_PRESETS"]
 
 #: :data:`swarm_env.swarm.lqri.LAWS`.
 LAWS = ("paper", "tracking")
@@ -18,3 +18,5 @@ SCENARIO_PRESETS = ("paper", "rough_sea", "sea_state_4", "sea_state_6")
 SAFE_NORMAL_SPEED_MPS = 1.0
 SAFE_TILT_DEG = 20.0
 ON_SLOT_ERROR_M = 1.0
+#: :data:`swarm_env.physics.envelope.VERDICT_LABELS` (``swarm-land envelope``).
+ENVELOPE_VERDICTS = ("go", "hold", "no_fly")

@@ -48,13 +48,17 @@ Why these numbers (defaults of :class:`EnvelopeCriteria`):
   sea-state presets (10 m over a deck 5 m above the water), with ISO 19901-1's shear exponent
   0.11: ``0.1 / (0.177 + 0.000823 h_ft)^0.4 / (15 / 6.096)^0.11``.
 * ``thrust_margin = 0.3``: at least 30 % of full thrust left above the trim, for the wave-off
-  climb and the differential thrust that is a multirotor's torque. Both airframes have
-  thrust-to-weight 2.5, so thrust binds only past about 55 deg of tilt: **tilt decides their
-  envelopes**, not thrust (said so rather than tuned until it mattered).
+  climb and the differential thrust that is a multirotor's torque. The trim thrust grows faster
+  than ``m g / cos(tilt)``: the tilted rotor disc takes the relative wind through its body-z drag
+  (``d_z = 0.55 N/(m/s)`` of induced-inflow damping and ``c_z = 2 c_x``, the airframes' data). So
+  with thrust-to-weight 2.5 the thrust margin binds **first**, about 0.2 m/s (``paper_quad``) and
+  0.3 m/s (``heavy_maritime``) of mean wind before the tilt criterion (a test measures it): paper
+  quad GO to 12.1 m/s, tilt alone 12.3 m/s; heavy GO to 19.7 m/s, tilt alone 20.0 m/s.
 
 Azimuth. A symmetric quad's trim hardly depends on where the wind comes from: its drag is the
-same along its x and y axes, so the trim tilt differs by less than 0.2 deg between a wind on the
-nose and one at 45 deg to it (with the drone's yaw along the deck's x axis, as on its slot). The
+same along its x and y axes and the quadratic term scales with the air speed's norm, so the trim
+tilt and thrust are the same from every azimuth (to 1e-9 deg; the drone's yaw taken along the
+deck's x axis, as on its slot). The
 azimuth enters through the ship's **air wake** (:class:`~swarm_env.physics.wind.AirwakeConfig`,
 when given): for relative winds that carry the hangar's wake over a pad (winds over the bow, the
 hangar at the flight deck's forward edge), the air along the final descent over that pad has the

@@ -91,3 +91,15 @@ def test_envelope_help_loads_no_numba_nor_scipy(tmp_path: Path) -> None:
 
 def test_vocabulary_names_the_verdicts() -> None:
     assert vocabulary.ENVELOPE_VERDICTS == VERDICT_LABELS
+
+
+def test_classify_reports_the_shares_of_episodes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "env"
+    args = ["envelope", "--airframe", "paper_quad", "--out", str(out), *_ARGS, "--classify", "sea_state_6",
+            "--episodes", "4", "--seed", "7"]  # fmt: skip
+    assert main(args) == 0
+    assert "sea_state_6, 4 episodes from seed 7: GO 0.0 %, HOLD 0.0 %, NO_FLY 100.0 %" in capsys.readouterr().out
+    data = json.loads((out / "envelope.json").read_text())
+    (row,) = data["episodes"]
+    assert row["share"] == {"go": 0.0, "hold": 0.0, "no_fly": 1.0} and row["failed"]["hold tilt"] == 4
+    assert row["seed"] == 7 and data["command"].endswith("--episodes 4 --seed 7 --classify sea_state_6")

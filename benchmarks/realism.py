@@ -2,7 +2,11 @@
 
 * **all on** (:func:`bench_realism`): the simulator stepping 1024 worlds of ``sea_state_6``
   (every model on) on one core, in drone-steps/s, beside the same count of ``paper`` worlds
-  (no model on);
+  (no model on). ``sea_state_6`` flies the ``heavy_maritime`` airframe: the paper's 0.8 kg quad
+  is out of its envelope there, and loses 45 % of its drones within 2 s of a reset (64 worlds,
+  seed 0: 265 of 640 over the tilt limit, 26 gear failures); a lost drone is no longer stepped,
+  so its figure would price a half-empty swarm as a fast one. Each figure says the share of
+  drones still flying at the end of its timed steps;
 * **each part**: the step's time with all on minus its time with that part off, in
   microseconds per world-step: the sea (irregular waves through the ship's response, against
   rough_sea's sinusoids), the wind (mean wind, turbulence, air wake, drag), the rotors (lag,
@@ -22,6 +26,8 @@ import dataclasses
 import math
 from typing import Any
 
+import numpy as np
+
 from benchmarks.cases import bench_parallel_env
 from benchmarks.timing import time_repeats
 
@@ -39,11 +45,23 @@ REALISM_PARTS: dict[str, tuple[str, ...]] = {
 }
 
 
-def realism_variants(name: str = "sea_state_6") -> dict[str, Any]:
-    """``{"all": the preset, part: the preset with that part off}`` (the sea's deck: rough_sea's sinusoids)."""
+#: The airframe of the realism benchmarks: one that flies ``sea_state_6`` (see the module doc).
+REALISM_AIRFRAME = "heavy_maritime"
+
+
+def realism_variants(name: str = "sea_state_6", airframe: str | None = REALISM_AIRFRAME) -> dict[str, Any]:
+    """``{"all": the preset, part: the preset with that part off}`` (the sea's deck: rough_sea's sinusoids).
+
+    Args:
+        name: the preset.
+        airframe: the airframe every variant flies (``None``: the preset's own).
+    """
+    from swarm_env.swarm.airframes import apply_airframe
     from swarm_env.swarm.scenario import make_scenario
 
     full = make_scenario(name)
+    if airframe is not None:
+        full = apply_airframe(full, airframe)
     rough = make_scenario("rough_sea")
     out: dict[str, Any] = {"all": full}
     for part, sections in REALISM_PARTS.items():
@@ -59,8 +77,10 @@ def realism_variants(name: str = "sea_state_6") -> dict[str, Any]:
     return out
 
 
-def _step_time(scenario: Any, n_worlds: int, steps: int, repeats: int) -> tuple[float, float]:
-    """(best, median) seconds per world-step of the simulator on ``scenario``."""
+def _step_time(scenario: Any, n_worlds: int, steps: int, repeats: int) -> tuple[float, float, float]:
+    """(best, median) seconds per world-step of the simulator on ``scenario``, and the share of
+    drones still flying at the end of the timed steps."""
+    from swarm_env.swarm.outcomes import Status
     from swarm_env.swarm.simulator import SwarmSimulator
 
     sim = SwarmSimulator(scenario, n_worlds, seed=0)
@@ -74,10 +94,13 @@ def _step_time(scenario: Any, n_worlds: int, steps: int, repeats: int) -> tuple[
             sim.step()
 
     timing = time_repeats(run, repeats, setup=setup)
-    return timing.best_s / (n_worlds * steps), timing.median_s / (n_worlds * steps)
+    flying = float(np.mean(sim.status == int(Status.FLYING)))
+    return timing.best_s / (n_worlds * steps), timing.median_s / (n_worlds * steps), flying
 
 
-def bench_touchdown_episodes(n_worlds: int = 256, *, repeats: int = 2, max_steps: int | None = None) -> dict[str, Any]:
+def bench_touchdown_episodes(
+    n_worlds: int = 256, *, repeats: int = 2, max_steps: int | None = None, airframe: str | None = REALISM_AIRFRAME
+) -> dict[str, Any]:
     """Whole ``sea_state_6`` episodes with the physical touchdown and with the instant one (see the module doc).
 
     Returns:
@@ -89,8 +112,8 @@ def bench_touchdown_episodes(n_worlds: int = 256, *, repeats: int = 2, max_steps
 
     from swarm_env.swarm.simulator import SwarmSimulator
 
-    variants = realism_variants()
-    out: dict[str, Any] = {"n_worlds": n_worlds, "repeats": repeats, "world_steps": {}}
+    variants = realism_variants(airframe=airframe)
+    out: dict[str, Any] = {"n_worlds": n_worlds, "repeats": repeats, "airframe": airframe, "world_steps": {}}
     instant = variants["touchdown (gear contact, land detector)"]
     for label, scenario in (("physical", variants["all"]), ("instant", instant)):
         sim = SwarmSimulator(scenario, n_worlds, seed=0)
@@ -116,24 +139,30 @@ def bench_touchdown_episodes(n_worlds: int = 256, *, repeats: int = 2, max_steps
 
 
 def bench_realism(
-    n_worlds: int = 1024, *, steps: int = 200, repeats: int = 3, pz_max_cycles: int | None = None
+    n_worlds: int = 1024,
+    *,
+    steps: int = 200,
+    repeats: int = 3,
+    pz_max_cycles: int | None = None,
+    airframe: str | None = REALISM_AIRFRAME,
 ) -> dict[str, Any]:
     """The realism benchmarks (see the module docstring).
 
     Returns:
         ``{"n_worlds", "drone_steps_per_s", "drone_steps_per_s_median", "paper_drone_steps_per_s",
+        "airframe", "flying_share" (at the end of the timed steps; "paper_flying_share", "parts_flying_share"),
         "parts": {part: us_per_world_step}, "parallel_env": {...}, "touchdown_episodes": {...}}``
         (:func:`bench_touchdown_episodes`, on at most 256 worlds).
     """
     from swarm_env.swarm.scenario import make_scenario
 
-    variants = realism_variants()
+    variants = realism_variants(airframe=airframe)
     n_drones = variants["all"].formation.n_drones
-    best, median = _step_time(variants["all"], n_worlds, steps, repeats)
-    paper, _ = _step_time(make_scenario("paper"), n_worlds, steps, repeats)
-    parts = {}
+    best, median, flying = _step_time(variants["all"], n_worlds, steps, repeats)
+    paper, _, paper_flying = _step_time(make_scenario("paper"), n_worlds, steps, repeats)
+    parts, parts_flying = {}, {}
     for part in REALISM_PARTS:
-        without, _ = _step_time(variants[part], n_worlds, steps, repeats)
+        without, _, parts_flying[part] = _step_time(variants[part], n_worlds, steps, repeats)
         parts[part] = (best - without) * 1e6
     pz = bench_parallel_env(repeats=min(repeats, 3), max_cycles=pz_max_cycles, scenario="sea_state_6")
     episodes = bench_touchdown_episodes(min(n_worlds, 256), repeats=min(repeats, 2), max_steps=pz_max_cycles)
@@ -145,7 +174,12 @@ def bench_realism(
         "drone_steps_per_s_median": n_drones / median,
         "us_per_world_step": best * 1e6,
         "paper_drone_steps_per_s": n_drones / paper,
+        "sea_state_6_over_paper": paper / best,
+        "airframe": airframe,
+        "flying_share": flying,
+        "paper_flying_share": paper_flying,
         "parts_us_per_world_step": parts,
+        "parts_flying_share": parts_flying,
         "parallel_env": pz,
         "touchdown_episodes": episodes,
     }

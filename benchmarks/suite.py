@@ -274,11 +274,15 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
     re = report.get("realism")
     if re is not None:
         check = _verdict("simulator_sea_state_6", re["drone_steps_per_s"], re["n_worlds"])
-        note = f"every realism model on, one core; paper: {_si(re['paper_drone_steps_per_s'], 'drone-steps/s')}"
+        note = (f"every realism model on, one core, {re['airframe']} ({re['flying_share']:.0%} flying at the end); "
+                f"paper: {_si(re['paper_drone_steps_per_s'], 'drone-steps/s')}, "
+                f"ratio {re['sea_state_6_over_paper']:.2f}x")  # fmt: skip
         add(f"simulator, {re['n_worlds']} worlds of sea_state_6", re["drone_steps_per_s"],
             re["drone_steps_per_s_median"], "drone-steps/s", check, note)  # fmt: skip
         for part, cost in re["parts_us_per_world_step"].items():
-            add(f"  cost of {part}", cost, None, "us/world-step", note="sea_state_6 minus the part")
+            flying = re["parts_flying_share"][part]
+            add(f"  cost of {part}", cost, None, "us/world-step",
+                note=f"sea_state_6 minus the part ({flying:.0%} flying without it)")  # fmt: skip
         te = re["touchdown_episodes"]
         note = (f"physical {te['physical_us_per_world_step']:.2f} vs instant {te['instant_us_per_world_step']:.2f}"
                 " us/world-step, approach to the end of the dwell")  # fmt: skip

@@ -53,7 +53,7 @@ Why these numbers (defaults of :class:`EnvelopeCriteria`):
   (``d_z = 0.55 N/(m/s)`` of induced-inflow damping and ``c_z = 2 c_x``, the airframes' data). So
   with thrust-to-weight 2.5 the thrust margin binds **first**, about 0.2 m/s (``paper_quad``) and
   0.3 m/s (``heavy_maritime``) of mean wind before the tilt criterion (a test measures it): paper
-  quad GO to 12.1 m/s, tilt alone 12.3 m/s; heavy GO to 19.7 m/s, tilt alone 20.0 m/s.
+  quad GO to 12.05 m/s, tilt alone 12.23 m/s; heavy GO to 19.65 m/s, tilt alone 19.94 m/s.
 
 Azimuth. A symmetric quad's trim hardly depends on where the wind comes from: its drag is the
 same along its x and y axes and the quadratic term scales with the air speed's norm, so the trim

@@ -148,7 +148,9 @@ def test_heavy_maritime_reaches_higher_winds_by_froude_scaling() -> None:
     # dynamically similar: the same tilt and thrust ratio in a wind sqrt(n) times faster
     assert heavy.go_limit_mps[0] == pytest.approx(math.sqrt(n) * paper.go_limit_mps[0], abs=0.03)
     assert heavy.fly_limit_mps[0] == pytest.approx(math.sqrt(n) * paper.fly_limit_mps[0], abs=0.03)
-    assert paper.go_limit_mps[0] == pytest.approx(12.1, abs=0.05) and heavy.go_limit_mps[0] > 19.0
+    assert paper.go_limit_mps[0] == pytest.approx(12.05, abs=0.015) and heavy.go_limit_mps[0] == pytest.approx(
+        19.65, abs=0.015
+    )
 
 
 @pytest.mark.parametrize("airframe", [PAPER_QUAD, HEAVY_MARITIME], ids=lambda a: a.name)

@@ -42,6 +42,7 @@ nav:
       - Videos: guide/videos.md
       - SuperSuit: supersuit.md
   - Models: models.md
+  - Extending: extending.md
   - Results: results.md
   - Speed: speed.md
   - Architecture: architecture.md

@@ -21,7 +21,7 @@ machine has (the dependencies are wheels, so nothing is built but the project's 
 
 Usage::
 
-    python benchmarks/bench_main_job.py [--previous ff8c99f] [--repeats 2] [--json PATH] [--keep]
+    python benchmarks/bench_main_job.py [--previous ff8c99f|none] [--repeats 2] [--json PATH] [--keep]
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def _line(row: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--previous", default="ff8c99f", help="the earlier commit to time beside HEAD")
+    parser.add_argument("--previous", default="ff8c99f", help="the commit to time beside HEAD ('none': HEAD only)")
     parser.add_argument("--repeats", type=int, default=2, help="repeats of each case (default 2)")
     parser.add_argument("--json", type=Path, help="also write the rows as JSON here")
     parser.add_argument("--keep", action="store_true", help="keep the clones and caches (printed)")
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{cpu_model()}, {os.cpu_count()} logical cores; load average {os.getloadavg()}; scratch {scratch}")
     rows: list[dict[str, Any]] = []
     try:
-        for commit in (args.previous, head):
+        for commit in (head,) if args.previous == "none" else (args.previous, head):
             rows += measure(commit, args.repeats, scratch)
     finally:
         if not args.keep:

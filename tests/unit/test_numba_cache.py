@@ -6,6 +6,7 @@ an edit elsewhere, a second clone or another environment of the same sources loa
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
@@ -13,9 +14,11 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numba
 import pytest
 
 from swarm_env._cache import PACKAGE_ROOT, closure_digest, default_cache_dir, module_closure
+from swarm_env._numba import specialise
 
 
 def _write(root: Path, files: dict[str, str]) -> None:
@@ -116,7 +119,6 @@ def _run(package: Path, cache: Path) -> list[str]:
     return out.stdout.split()
 
 
-@pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_an_edited_inlined_helper_recompiles_and_a_fresh_clone_loads_the_cache(tmp_path: Path) -> None:
     package, cache = tmp_path / "a" / "toypkg", tmp_path / "cache"
     _write(package, _TOY)
@@ -155,3 +157,23 @@ def test_the_default_cache_directory_follows_xdg(monkeypatch: pytest.MonkeyPatch
     assert default_cache_dir() == tmp_path / "swarm-landing" / "numba"
     monkeypatch.delenv("XDG_CACHE_HOME")
     assert default_cache_dir() == Path.home() / ".cache" / "swarm-landing" / "numba"
+
+
+# a branch that cannot be typed: compiled, it would fail; pruned, it is never typed
+UNTYPABLE_ON = 1
+
+
+def _flagged(x: float) -> float:
+    model_on = UNTYPABLE_ON
+    if model_on:
+        return math.sqrt("not a number")  # type: ignore[arg-type]
+    return 2.0 * x
+
+
+def test_a_specialised_variant_never_types_the_branches_its_constants_turn_off() -> None:
+    off = numba.njit(specialise(_flagged, "_flagged_off", {"UNTYPABLE_ON": 0}))
+    assert off(1.5) == 3.0 and off.__qualname__ == "_flagged_off"
+    on = numba.njit(specialise(_flagged, "_flagged_on", {"UNTYPABLE_ON": 1}))
+    with pytest.raises(numba.core.errors.TypingError):
+        on(1.5)
+    assert _flagged.__globals__["UNTYPABLE_ON"] == 1  # the module's globals are untouched

@@ -40,7 +40,7 @@ import numpy as np
 from swarm_env import validation as v
 from swarm_env.errors import ConfigError
 from swarm_env.physics.deck import surface_below
-from swarm_env.physics.quadrotor import derivative_aero
+from swarm_env.physics.quadrotor import body_to_inertial, derivative_aero
 
 __all__ = [
     "FRICTION_PRESETS",
@@ -51,6 +51,7 @@ __all__ = [
     "N_GEAR_PARAMS",
     "N_GEAR_STATE",
     "N_PLANE",
+    "SETTLED_GRIP",
     "TOUCHDOWN_MODELS",
     "FrictionConfig",
     "GearConfig",
@@ -63,8 +64,10 @@ __all__ = [
     "feet_summary",
     "first_contact_speed",
     "friction_preset",
+    "gear_after",
     "integrate_on_deck",
     "rk4_contact",
+    "settled",
 ]
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy", "inline": "always"}
@@ -85,6 +88,14 @@ G_BX, G_BY, G_H, G_K, G_C, G_KT, G_CT, G_MU_S, G_MU_K, G_SECURE, G_V_EPS = range
 N_GEAR_PARAMS = 11
 #: Floats of a deck plane (:func:`deck_plane`).
 N_PLANE = 18
+#: The largest friction use (:func:`gear_after`'s slide index) of a gear stuck on all four feet that
+#: counts as settled: well inside the friction cone, where the fewer sub-steps of
+#: :meth:`TouchdownConfig.settled_substeps` are stable; above it (a deck rolling toward the friction
+#: limit, a gust) the contact runs its full sub-steps again before any foot can slip.
+SETTLED_GRIP = 0.5
+#: Largest |eigenvalue| x step of the stuck gear's modes that a settled sub-step may take: inside
+#: RK4's stability region (2.79 on the negative real axis, 2.83 on the imaginary one) with a margin.
+SETTLED_LAMBDA_H = 2.0
 
 #: Friction of the deck surface by name: (static, kinetic). ``cap437``: CAP 437 (Ed. 8) minimum
 #: average friction inside the touchdown marking, 0.60, measured wet (the kinetic 0.50 is an
@@ -313,6 +324,49 @@ class TouchdownConfig:
              self.friction.static, self.friction.kinetic, secure, 1e-3]
         )  # fmt: skip
 
+    def stuck_modes(self, mass_kg: float, inertia: tuple[float, float, float]) -> np.ndarray:
+        """The eigenvalues of a drone standing stuck on its four feet (1/s): the linearised gear.
+
+        Each foot is a spring-damper along the body axes (normal ``k, c``; tangential ``k_t, c_t``) at
+        its body position; a small motion (v, w) of the body moves a foot by v + w x r. The stiffness
+        and damping matrices sum each foot's ``A^T diag(k_t, k_t, k) A`` (A: the map of the motion to
+        the foot's), over the rigid body's mass matrix ``diag(m, m, m, Jx, Jy, Jz)``.
+
+        Args:
+            mass_kg: the drone's mass, kg.
+            inertia: ``(Jx, Jy, Jz)``, kg m^2.
+
+        Returns:
+            (12,) complex eigenvalues.
+        """
+        g = self.gear
+        gp = self.gear_params(mass_kg)
+        k_diag = np.array([gp[G_KT], gp[G_KT], gp[G_K]])
+        c_diag = np.array([gp[G_CT], gp[G_CT], gp[G_C]])
+        stiffness, damping = np.zeros((6, 6)), np.zeros((6, 6))
+        for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            rx, ry, rz = sx * g.half_length_m, sy * g.half_width_m, g.height_m
+            # v + w x r: [I | -[r]x]
+            a = np.array([[1, 0, 0, 0, rz, -ry], [0, 1, 0, -rz, 0, rx], [0, 0, 1, ry, -rx, 0]], dtype=float)
+            stiffness += a.T @ (k_diag[:, None] * a)
+            damping += a.T @ (c_diag[:, None] * a)
+        inv_mass = 1.0 / np.array([mass_kg, mass_kg, mass_kg, *inertia])
+        system = np.block(
+            [[np.zeros((6, 6)), np.eye(6)], [-inv_mass[:, None] * stiffness, -inv_mass[:, None] * damping]]
+        )
+        return np.linalg.eigvals(system)
+
+    def settled_substeps(self, mass_kg: float, inertia: tuple[float, float, float], h: float) -> int:
+        """Contact sub-steps per physics sub-step ``h`` (s) of a settled gear (:func:`settled`).
+
+        The fewest that keep every mode of the stuck gear (:meth:`stuck_modes`) within
+        :data:`SETTLED_LAMBDA_H` of RK4's step, at most :attr:`contact_substeps`: 2 for the default
+        gear on the paper's quad at 10 ms (its stiffest mode, the yaw on the friction springs, at
+        -384 1/s; one sub-step leaves that mode undamped).
+        """
+        fastest = float(np.max(np.abs(self.stuck_modes(mass_kg, inertia))))
+        return int(min(self.contact_substeps, max(1, math.ceil(fastest * h / SETTLED_LAMBDA_H))))
+
     def to_dict(self) -> dict[str, object]:
         """The fields by name, nested configs as dicts."""
         out: dict[str, object] = {}
@@ -350,19 +404,6 @@ def deck_plane(pose: np.ndarray, surface: tuple, x: float, y: float) -> tuple:  
         ch * cp, sh * cp, -sp,
         ch * sp * sr - sh * cr, ch * cr + sh * sp * sr, cp * sr,
         x, y, surface[0],
-    )  # fmt: skip
-
-
-@nb.njit(**_JIT)
-def _rot(s: tuple) -> tuple:  # pragma: no cover - compiled
-    # M of eq. (3), row-major (quadrotor.body_to_inertial)
-    st, ct = math.sin(s[6]), math.cos(s[6])
-    sp, cp = math.sin(s[7]), math.cos(s[7])
-    ss, cs = math.sin(s[8]), math.cos(s[8])
-    return (
-        cs * ct, -ss * cp + cs * st * sp, ss * sp + cs * st * cp,
-        ss * ct, cs * cp + ss * st * sp, -cs * sp + ss * st * cp,
-        st, -ct * sp, -ct * cp,
     )  # fmt: skip
 
 
@@ -464,7 +505,7 @@ def contact_wrench(
     Returns:
         ``(Fx, Fy, Fz, Mx, My, Mz, feet)``: body force, body moment about the centre of mass, feet loaded.
     """
-    m = _rot(s)
+    m = body_to_inertial(s)
     fbx = fby = fbz = mbx = mby = mbz = 0.0
     feet = 0
     for f in range(4):
@@ -540,39 +581,51 @@ def rk4_contact(
 
 
 @nb.njit(**_JIT)
-def anchors_after(s: tuple, gp: tuple, pl: tuple, ext: tuple, anchors: tuple, tau: float) -> tuple:  # pragma: no cover
-    """The gear state after a contact sub-step ending at ``tau``: a foot off the deck is freed, a fresh
-    contact anchored where it is, a foot whose friction spring exceeds its limit slides (its anchor
-    follows it to the kinetic limit), a sliding foot whose spring holds sticks again.
+def gear_after(s: tuple, gp: tuple, pl: tuple, ext: tuple, anchors: tuple, tau: float) -> tuple:  # pragma: no cover
+    """The gear state after a contact sub-step ending at ``tau``, and what its feet carried.
+
+    A foot off the deck is freed, a fresh contact anchored where it is, a foot whose friction spring
+    exceeds its limit slides (its anchor follows it to the kinetic limit), a sliding foot whose
+    spring holds sticks again. Each foot's force is evaluated once, with the gear state the sub-step
+    ran on, for both the update and the summary (:func:`feet_summary` gives the same feet and index).
 
     Returns:
-        The new gear state (12 floats).
+        ``(gear, feet, slide_index)``: the new gear state (12 floats), the feet loaded and the largest
+        friction use ``trial / (mu_s F_n)`` over them (capped at :data:`SLIDE_INDEX_CAP`).
     """
-    m = _rot(s)
+    m = body_to_inertial(s)
     out0 = out1 = out2 = out3 = (0.0, 0.0, FREE)
+    feet = 0
+    index = 0.0
     for f in range(4):
         _fx, _fy, _fz, fn, trial, dx, dy = _foot_force(s, m, f, gp, pl, ext, anchors, tau)
         mode = anchors[N_FOOT_STATE * f + 2]
         ax, ay = anchors[N_FOOT_STATE * f], anchors[N_FOOT_STATE * f + 1]
         if fn <= 0.0:
             new = (0.0, 0.0, FREE)
-        elif mode == FREE:
-            new = (dx, dy, STUCK)
         else:
-            limit = (gp[G_MU_S] if mode == STUCK else gp[G_MU_K]) * fn
-            if trial > limit:
-                # slide: put the anchor behind the foot, where the spring pulls with mu_k F_n
-                ex, ey = ax - dx, ay - dy
-                d = math.hypot(ex, ey)
-                if d > 0.0:
-                    reach = gp[G_MU_K] * fn / gp[G_KT]
-                    new = (dx + ex / d * reach, dy + ey / d * reach, SLIDING)
-                else:
-                    new = (dx, dy, SLIDING)
-            elif mode == SLIDING and trial <= gp[G_MU_K] * fn:
-                new = (ax, ay, STUCK)
+            feet += 1
+            if gp[G_MU_S] > 0.0:
+                index = max(index, trial / (gp[G_MU_S] * fn))
             else:
-                new = (ax, ay, mode)
+                index = max(index, SLIDE_INDEX_CAP if trial > 0.0 else 0.0)
+            if mode == FREE:
+                new = (dx, dy, STUCK)
+            else:
+                limit = (gp[G_MU_S] if mode == STUCK else gp[G_MU_K]) * fn
+                if trial > limit:
+                    # slide: put the anchor behind the foot, where the spring pulls with mu_k F_n
+                    ex, ey = ax - dx, ay - dy
+                    d = math.hypot(ex, ey)
+                    if d > 0.0:
+                        reach = gp[G_MU_K] * fn / gp[G_KT]
+                        new = (dx + ex / d * reach, dy + ey / d * reach, SLIDING)
+                    else:
+                        new = (dx, dy, SLIDING)
+                elif mode == SLIDING and trial <= gp[G_MU_K] * fn:
+                    new = (ax, ay, STUCK)
+                else:
+                    new = (ax, ay, mode)
         if f == 0:
             out0 = new
         elif f == 1:
@@ -581,7 +634,27 @@ def anchors_after(s: tuple, gp: tuple, pl: tuple, ext: tuple, anchors: tuple, ta
             out2 = new
         else:
             out3 = new
-    return (*out0, *out1, *out2, *out3)
+    return (*out0, *out1, *out2, *out3), feet, min(index, SLIDE_INDEX_CAP)
+
+
+@nb.njit(**_JIT)
+def settled(anchors: tuple, grip: float) -> bool:  # pragma: no cover - compiled
+    """A gear at rest on the deck: all four feet stuck and the last sub-step's friction use (``grip``,
+    :func:`gear_after`'s slide index) at most :data:`SETTLED_GRIP` (NaN: not known, not settled)."""
+    return (
+        anchors[2] == STUCK and anchors[5] == STUCK and anchors[8] == STUCK and anchors[11] == STUCK
+        and grip <= SETTLED_GRIP
+    )  # fmt: skip
+
+
+@nb.njit(**_JIT)
+def anchors_after(s: tuple, gp: tuple, pl: tuple, ext: tuple, anchors: tuple, tau: float) -> tuple:  # pragma: no cover
+    """The gear state after a contact sub-step ending at ``tau`` (:func:`gear_after`'s first part).
+
+    Returns:
+        The new gear state (12 floats).
+    """
+    return gear_after(s, gp, pl, ext, anchors, tau)[0]
 
 
 @nb.njit(**_JIT)
@@ -590,7 +663,7 @@ def feet_summary(s: tuple, gp: tuple, pl: tuple, ext: tuple, anchors: tuple, tau
     normal forces' sum (N), the largest friction use ``trial / (mu_s F_n)`` over the loaded feet, the
     lowest foot's height above the deck plane (m, negative when in it) and the largest speed of a
     foot into the deck (m/s)."""
-    m = _rot(s)
+    m = body_to_inertial(s)
     feet = 0
     total = 0.0
     index = 0.0
@@ -619,7 +692,7 @@ def first_contact_speed(
     """The speed into the deck of the feet that reached it over a contact sub-step from ``tau0`` to ``tau1``,
     taken at the sub-step's start (the contact's forces have not yet slowed them; gravity adds at most
     g times the sub-step), the largest of them, m/s."""
-    m0, m1 = _rot(before), _rot(after)
+    m0, m1 = body_to_inertial(before), body_to_inertial(after)
     out = 0.0
     for f in range(4):
         r = _foot_body(f, gp)
@@ -631,7 +704,7 @@ def first_contact_speed(
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def integrate_on_deck(
     s0: np.ndarray, u: np.ndarray, poses: np.ndarray, ext: np.ndarray, gp: np.ndarray, consts: np.ndarray, h: float,
-    n_sub: int, secured: bool,
+    n_sub: int, secured: bool, n_settled: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled  # fmt: skip
     """One drone on its gear over a sequence of deck poses, in still air: the contact model alone (tests, examples).
 
@@ -645,6 +718,8 @@ def integrate_on_deck(
         h: the step, s.
         n_sub: contact sub-steps per step.
         secured: the deck lock holds the drone.
+        n_settled: contact sub-steps of a step that starts :func:`settled`, as the simulator takes
+            them (``TouchdownConfig.settled_substeps``); 0: always ``n_sub``.
 
     Returns:
         ``(states, feet, gear)``: (T + 1, 12) states, (T,) feet loaded at each step's end, and the
@@ -662,14 +737,16 @@ def integrate_on_deck(
     zero = (0.0, 0.0, 0.0)
     no_drag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     anchors = (0.0, 0.0, FREE, 0.0, 0.0, FREE, 0.0, 0.0, FREE, 0.0, 0.0, FREE)
-    hc = h / n_sub
+    grip = math.nan
     for k in range(n):
         pose = poses[k]
         pl = deck_plane(pose, surface_below(pose, s[9], s[10]), s[9], s[10])
-        for j in range(n_sub):
+        steps = n_settled if n_settled > 0 and settled(anchors, grip) else n_sub
+        hc = h / steps
+        for j in range(steps):
             tau = -h + j * hc
             s = rk4_contact(s, uu, hc, tau, c, zero, no_drag, g, pl, e, anchors, secured)
-            anchors = anchors_after(s, g, pl, e, anchors, tau + hc)
+            anchors, _feet, grip = gear_after(s, g, pl, e, anchors, tau + hc)
         feet[k] = feet_summary(s, g, pl, e, anchors, 0.0)[0]
         for q in range(12):
             out[k + 1, q] = s[q]

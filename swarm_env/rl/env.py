@@ -74,7 +74,12 @@ class SwarmLandingEnv(ParallelEnv):
         Under the physical touchdown model (``sea_state_4``, ``sea_state_6``; ``TouchdownConfig``)
         a drone whose foot has touched the deck stays an agent until its outcome is decided (up
         to the dwell, 5 s), but its action is ignored in every mode: the land detector commands
-        it (attitude to the deck's, thrust to idle; :mod:`swarm_env.swarm.touchdown`).
+        it (attitude to the deck's, thrust to idle; :mod:`swarm_env.swarm.touchdown`). After its
+        verdict (``SAFE``, ``HARD``, ``UNSETTLED``) the drone terminates as an agent but stays
+        physical in the simulation, on its gear at idle: if it later tips or slides off the deck,
+        or another drone hits it, that loss (``tipped``, ``slid_off``, ``collision``) is its outcome
+        from then on in the episode's records (``SwarmSimulator.records()``, evaluation, metrics),
+        recorded when it happens; the env's rewards, paid at the verdict, are not revised.
 
         ## Observation Space
         ``Box(-10, 10, (37,), float32)`` for every drone: each quantity divided by its scale,

@@ -95,7 +95,8 @@ class WorldArrays(NamedTuple):
         gear: (W, N, 12) each drone's gear state: per foot the friction anchor's deck x, y (m) and mode
             (0 free, 1 stuck, 2 sliding) (:mod:`swarm_env.physics.contact`; physical touchdown model).
         land: (W, N, 4) each drone's land detector: first-contact time (s, NaN before), thrust then (N),
-            yaw then (rad), settled height above the deck after the verdict (m) (:mod:`swarm_env.swarm.touchdown`).
+            yaw then (rad), the gear's friction use at its last contact sub-step (NaN before contact)
+            (:mod:`swarm_env.swarm.touchdown`).
     """
 
     state: np.ndarray

@@ -55,13 +55,11 @@ from swarm_env.swarm.step_parts import (
     ride_deck,
 )
 from swarm_env.swarm.touchdown import (
-    L_HEIGHT,
     L_T_CONTACT,
     L_THRUST,
     L_YAW,
     land_mode_command,
     physical_substep,
-    ride_settled,
 )
 
 __all__ = [
@@ -182,7 +180,8 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
     # each follower's received parent position (links off: a stand-in of that type, never read)
     received = world.link_received[w] if link_on else sm
     for i in range(n_drones):
-        if st[i] == LANDED or (st[i] == FAILED and not rejoin):
+        # a judged drone of the physical model stays on its gear: the land detector below commands it
+        if (st[i] == LANDED and not td_on) or (st[i] == FAILED and not rejoin):
             continue
         # a failed parent's reference, which rejoining children read, was set above: a parent's
         # index is below its children's
@@ -242,7 +241,7 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
         wod = wind_over_deck(wp, velocity[0], velocity[1], ch, sh)
         scales = world.wind_scales[w]
         for i in range(n_drones):
-            if st[i] != FLYING:
+            if st[i] == FAILED or (st[i] == LANDED and not td_on):
                 continue
             # the deck point below the drone as the last sub-step's contact check found it
             a = air_velocity(wp, params.airwake, scales[i, 0], scales[i, 1], gust[i, 0], gust[i, 1], gust[i, 2],
@@ -260,7 +259,7 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
         else:
             deck_kinematics_into(t1, origin, velocity, waves, pose)
         for i in range(n_drones):
-            if st[i] == FLYING:
+            if st[i] == FLYING or (td_on and st[i] == LANDED):
                 u = (command[w, i, 0], command[w, i, 1], command[w, i, 2], command[w, i, 3])
                 ge = 1.0
                 if ground_effect_on:
@@ -279,11 +278,9 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
                     u = scale_by_ground_effect(u, ge)
                 if td_on:
                     # the physical touchdown: free flight, or contact sub-steps on the gear
-                    physical_substep(sw, i, gear, land, td, st, fl, below[w], rd, pose, u, h, t1, consts,
+                    physical_substep(sw, i, gear, land, td, st, fl, below[w], pose, u, h, t1, consts,
                                      (air[w, i, 0], air[w, i, 1], air[w, i, 2]), drag, drag_on, tpar, cp, ext,
                                      slots[i, 0], slots[i, 1])  # fmt: skip
-                    if st[i] == LANDED:
-                        ride_settled(sw, i, pose, rd[i, 0], rd[i, 1], land[i, L_HEIGHT])
                     continue
                 s0 = load_state(sw, i)
                 if drag_on:
@@ -311,14 +308,11 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
                 elif code != NO_CONTACT:
                     st[i] = FAILED
                     fl[i] = code
-            if st[i] == LANDED:
-                if td_on:
-                    ride_settled(sw, i, pose, rd[i, 0], rd[i, 1], land[i, L_HEIGHT])
-                else:
-                    ride_deck(sw, i, pose, rd[i, 0], rd[i, 1])
+            if st[i] == LANDED:  # the instant model's
+                ride_deck(sw, i, pose, rd[i, 0], rd[i, 1])
 
     # 5. collisions, at the end of the control step
-    collisions(sw, st, fl, cp[C_SAFE])
+    collisions(sw, st, fl, cp[C_SAFE], td_on)
     step_count[w] += 1
 
 

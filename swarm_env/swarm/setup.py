@@ -28,7 +28,8 @@ def touchdown_params(sc: ScenarioConfig) -> np.ndarray:
     (:meth:`~swarm_env.physics.contact.TouchdownConfig.gear_params`, for the nominal mass), then the
     contact sub-steps, confirm time, spool-down, idle fraction, dwell, the three normal-speed limits,
     the largest slide, the fewest feet, the tip angle beta = atan(b / h) (rad), the lever r = hypot(b, h)
-    (m) about the nearer pair of feet and the nominal hover thrust (N)."""
+    (m) about the nearer pair of feet, the nominal hover thrust (N) and the contact sub-steps of a
+    settled gear (:meth:`~swarm_env.physics.contact.TouchdownConfig.settled_substeps`)."""
     td = sc.touchdown
     g = td.gear
     b = min(g.half_length_m, g.half_width_m)
@@ -39,6 +40,8 @@ def touchdown_params(sc: ScenarioConfig) -> np.ndarray:
                 td.contact_substeps, td.confirm_time_s, td.spool_down_s, td.idle_thrust_fraction, td.dwell_s,
                 td.safe_normal_speed_mps, td.hard_normal_speed_mps, td.gear_fail_normal_speed_mps, td.max_slide_m,
                 td.min_feet, np.arctan2(b, g.height_m), np.hypot(b, g.height_m), sc.quad.hover_thrust,
+                td.settled_substeps(sc.quad.mass, (sc.quad.inertia_x, sc.quad.inertia_y, sc.quad.inertia_z),
+                                    sc.control_period / sc.physics_substeps),
             ],
         ]
     )  # fmt: skip

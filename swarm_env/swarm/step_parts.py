@@ -321,30 +321,34 @@ def ride_deck(sw: np.ndarray, i: int, pose: np.ndarray, dx: float, dy: float) ->
 
 
 @nb.njit(**_JIT)
-def collisions(sw: np.ndarray, st: np.ndarray, fl: np.ndarray, safe_distance: float) -> None:  # pragma: no cover
+def collisions(
+    sw: np.ndarray, st: np.ndarray, fl: np.ndarray, safe_distance: float, landed_collide: bool
+) -> None:  # pragma: no cover - compiled
     """Drones closer than the safe distance collide: two flying drones fail both; a flying drone that
-    hits a landed one fails alone.
+    hits a landed one fails alone, unless landed drones are physical (``landed_collide``, the
+    physical touchdown model: they stay on their gear), where both fail, landed or not.
 
     Args:
         sw: the world's states (N, 12).
         st: the world's status (N,), updated.
         fl: the world's failure codes (N,), updated.
         safe_distance: m.
+        landed_collide: a landed drone in a collision fails too.
     """
     n_drones = sw.shape[0]
     safe2 = safe_distance * safe_distance
     for i in range(n_drones):
         for k in range(i + 1, n_drones):
             si, sk = st[i], st[k]
-            if si == FAILED or sk == FAILED or (si != FLYING and sk != FLYING):
+            if si == FAILED or sk == FAILED or (si != FLYING and sk != FLYING and not landed_collide):
                 continue
             ddx = sw[i, 9] - sw[k, 9]
             ddy = sw[i, 10] - sw[k, 10]
             ddz = sw[i, 11] - sw[k, 11]
             if ddx * ddx + ddy * ddy + ddz * ddz < safe2:
-                if si == FLYING:
+                if si == FLYING or landed_collide:
                     st[i] = FAILED
                     fl[i] = COLLISION
-                if sk == FLYING:
+                if sk == FLYING or landed_collide:
                     st[k] = FAILED
                     fl[k] = COLLISION

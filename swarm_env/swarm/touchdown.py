@@ -15,10 +15,16 @@ Used by :func:`swarm_env.swarm.kernel.step_world` when the scenario's ``Touchdow
   and the outcome at the dwell's end or as soon as the dynamics decide it (tipped, slid off, gear
   failed). Rotor drag (the linear drag terms, the rotors' H-force) scales with rotor speed,
   sqrt(thrust / hover thrust), on the deck.
-* :func:`ride_settled` — a drone judged at the end of its dwell rides the deck at its settled height.
 
 A drone on its gear keeps the status ``FLYING`` until its outcome is decided, so every consumer
 that waits for a drone to end (envs, rewards, the simulator's ``done``) waits for its verdict.
+After it the drone stays physical (``LANDED``, its verdict in the record): on its gear under the
+same land detector (rotors at idle, attitude to the deck's), in the wind, on the moving deck, so it
+can still slide, tip or be hit while the rest of the swarm lands. If it tips or slides off the deck
+later its status becomes ``FAILED`` with ``TIPPED`` or ``SLID_OFF`` at that sub-step — a loss, whatever
+its verdict was; a drone that hits it, or that it slides into, is a ``COLLISION`` for both
+(:func:`~swarm_env.swarm.step_parts.collisions`). A gear at rest on all four feet well inside its
+friction cone takes fewer contact sub-steps (``TouchdownConfig.settled_substeps``), the same model.
 """
 
 from __future__ import annotations
@@ -35,18 +41,18 @@ from swarm_env.physics.contact import (
     G_H,
     N_GEAR_PARAMS,
     N_GEAR_STATE,
-    anchors_after,
     deck_plane,
-    feet_summary,
     first_contact_speed,
+    gear_after,
     rk4_contact,
+    settled,
 )
-from swarm_env.physics.deck import deck_point, surface_below
+from swarm_env.physics.deck import surface_below
 from swarm_env.physics.quadrotor import body_to_inertial, load_state, rk4, rk4_aero, store_state
 from swarm_env.swarm.outcomes import Failure, Status, Touchdown, Verdict
 
 __all__ = [
-    "L_HEIGHT",
+    "L_GRIP",
     "L_THRUST",
     "L_T_CONTACT",
     "L_YAW",
@@ -54,7 +60,6 @@ __all__ = [
     "N_TD_PARAMS",
     "land_mode_command",
     "physical_substep",
-    "ride_settled",
 ]
 
 _JIT = {**NO_ALLOCATION, "inline": "always"}
@@ -67,8 +72,9 @@ SAFE, HARD, UNSETTLED = float(Verdict.SAFE), float(Verdict.HARD), float(Verdict.
 C_COS_TILT, C_ARENA, C_CEILING, C_WATER = 1, 2, 3, 4
 
 # columns of WorldArrays.land: first-contact time (NaN before), thrust then (N), yaw then (rad),
-# the settled height of the centre of mass above the deck (m)
-L_T_CONTACT, L_THRUST, L_YAW, L_HEIGHT = 0, 1, 2, 3
+# the gear's friction use at the end of its last contact sub-step (contact.gear_after's slide index;
+# NaN before contact): whether the next physics sub-step starts settled (contact.settled)
+L_T_CONTACT, L_THRUST, L_YAW, L_GRIP = 0, 1, 2, 3
 N_LAND = 4
 # columns of StepParams.touchdown after the gear's parameters (TouchdownConfig.gear_params)
 T_SUBSTEPS = N_GEAR_PARAMS
@@ -76,7 +82,9 @@ T_CONFIRM, T_SPOOL, T_IDLE, T_DWELL = T_SUBSTEPS + 1, T_SUBSTEPS + 2, T_SUBSTEPS
 T_SAFE_V, T_HARD_V, T_FAIL_V, T_SLIDE, T_FEET = (T_SUBSTEPS + 5, T_SUBSTEPS + 6, T_SUBSTEPS + 7, T_SUBSTEPS + 8,
                                                  T_SUBSTEPS + 9)  # fmt: skip
 T_BETA, T_R, T_HOVER = T_SUBSTEPS + 10, T_SUBSTEPS + 11, T_SUBSTEPS + 12
-N_TD_PARAMS = T_SUBSTEPS + 13
+# contact sub-steps of a settled gear (TouchdownConfig.settled_substeps)
+T_SETTLED = T_SUBSTEPS + 13
+N_TD_PARAMS = T_SUBSTEPS + 14
 
 TD_TIME, TD_VN, TD_VT, TD_ENERGY, TD_ERROR = 0, 1, 2, 3, 4
 TD_DX, TD_DY, TD_TILT, TD_TX, TD_TY = 5, 6, 7, int(Touchdown.TANGENTIAL_X), int(Touchdown.TANGENTIAL_Y)
@@ -170,10 +178,14 @@ def _deck_xy(s: tuple, pl: tuple) -> tuple[float, float]:  # pragma: no cover - 
 @nb.njit(**NO_ALLOCATION)
 def physical_substep(
     sw: np.ndarray, i: int, gear: np.ndarray, land: np.ndarray, td: np.ndarray, st: np.ndarray, fl: np.ndarray,
-    below: np.ndarray, ride: np.ndarray, pose: np.ndarray, u: tuple, h: float, t1: float, consts: tuple,
+    below: np.ndarray, pose: np.ndarray, u: tuple, h: float, t1: float, consts: tuple,
     air: tuple, drag: tuple, drag_on: int, tp: np.ndarray, cp: np.ndarray, ext: tuple, slot_x: float, slot_y: float,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
-    """Advance flying drone ``i`` of a world by one physics sub-step ending at ``t1`` under the physical model.
+    """Advance drone ``i`` of a world by one physics sub-step ending at ``t1`` under the physical model.
+
+    A flying drone (on its gear or not) as the module docstring says; a judged one (``LANDED``) stays on
+    its gear the same way, without the dwell's statistics and verdict, and is lost (``FAILED``) when it
+    tips or slides off the deck later.
 
     Args:
         sw: the world's true states (N, 12), updated.
@@ -183,7 +195,6 @@ def physical_substep(
         td: the world's touchdown records (N, N_TOUCHDOWN), updated.
         st, fl: the world's status and failure codes (N,), updated.
         below: the world's deck point below each drone (N, 3), updated.
-        ride: the world's ride points (N, 2): a judged drone's deck coordinates, set at its verdict.
         pose: the true deck pose (16,) at ``t1``.
         u: the input over the sub-step ``(T, Mx, My, Mz)`` (after the rotors' lag and ground effect).
         h: the physics sub-step, s.
@@ -202,6 +213,7 @@ def physical_substep(
     pl = deck_plane(pose, sf, s0[9], s0[10])
     tc = land[i, L_T_CONTACT]
     on_deck = tc == tc  # not NaN
+    judged = st[i] == LANDED
     gp = (tp[0], tp[1], tp[2], tp[3], tp[4], tp[5], tp[6], tp[7], tp[8], tp[9], tp[10])
     bx, by, hg = tp[G_BX], tp[G_BY], tp[G_H]
     anchors = (
@@ -245,16 +257,19 @@ def physical_substep(
         dr = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         air = (0.0, 0.0, 0.0)
     secured = on_deck and tp[9] > 0.0 and t1 - tc >= tp[T_CONFIRM]
-    n_sub = int(tp[T_SUBSTEPS])
+    grip = land[i, L_GRIP]
+    # a gear at rest on all four feet, well inside its friction cone, takes the fewer sub-steps its
+    # stiffest mode allows (contact.settled); any foot loose, slipping or near its limit: all of them
+    n_sub = int(tp[T_SETTLED]) if on_deck and settled(anchors, grip) else int(tp[T_SUBSTEPS])
     hc = h / n_sub
     s = s0
     g = consts[1]
     peak = 0.0
     slide_index = 0.0
     feet = 0
+    v0 = (0.0, 0.0, 0.0) if judged else _world_velocity(s0)
     for c in range(n_sub):
         tau = -h + c * hc
-        v0 = _world_velocity(s)
         before = s
         s = rk4_contact(s, u, hc, tau, consts, air, dr, gp, pl, ext, anchors, secured)
         for k in range(12):
@@ -263,9 +278,7 @@ def physical_substep(
                 fl[i] = NON_FINITE
                 return
         tau1 = tau + hc
-        summary = feet_summary(s, gp, pl, ext, anchors, tau1)
-        anchors = anchors_after(s, gp, pl, ext, anchors, tau1)
-        feet = summary[0]
+        anchors, feet, grip = gear_after(s, gp, pl, ext, anchors, tau1)
         if not on_deck and feet > 0:
             # first contact: the lowest foot reached the deck
             on_deck = True
@@ -309,14 +322,18 @@ def physical_substep(
                 st[i] = FAILED
                 fl[i] = GEAR_FAIL
                 return
-        if on_deck:
+        if not judged:
+            # the dwell's peak acceleration and friction use (a judged drone's dwell is over)
             v1 = _world_velocity(s)
-            a = math.sqrt((v1[0] - v0[0]) ** 2 + (v1[1] - v0[1]) ** 2 + (v1[2] - v0[2]) ** 2) / hc / g
-            peak = max(peak, a)
-            slide_index = max(slide_index, summary[2])
+            if on_deck:
+                a = math.sqrt((v1[0] - v0[0]) ** 2 + (v1[1] - v0[1]) ** 2 + (v1[2] - v0[2]) ** 2) / hc / g
+                peak = max(peak, a)
+                slide_index = max(slide_index, grip)
+            v0 = v1
     store_state(sw, i, s)
     for c in range(N_GEAR_STATE):
         gear[i, c] = anchors[c]
+    land[i, L_GRIP] = grip
     sb = surface_below(pose, s[9], s[10])
     below[i, 0], below[i, 1], below[i, 2] = sb[1], sb[2], s[11] - sb[0]
     rect = ext[0] <= sb[1] <= ext[1] and ext[2] <= sb[2] <= ext[3]
@@ -327,24 +344,26 @@ def physical_substep(
             fl[i] = code
         return
 
-    # the dwell's statistics
-    td[i, TD_ACCEL] = max(td[i, TD_ACCEL], peak)
-    td[i, TD_SLIDE_INDEX] = max(td[i, TD_SLIDE_INDEX], slide_index)
     dx, dy = _deck_xy(s, pl)
-    td[i, TD_SLIDE] = max(td[i, TD_SLIDE], math.hypot(dx - td[i, TD_DX], dy - td[i, TD_DY]))
     m = body_to_inertial(s)
     cos_tilt = -(m[2] * pl[6] + m[5] * pl[7] + m[8] * pl[8])
     alpha = math.acos(min(1.0, max(-1.0, cos_tilt)))
     beta, r = tp[T_BETA], tp[T_R]
-    mass = consts[0]
-    barrier = mass * g * r * (1.0 - math.cos(beta))
-    # rotational energy about the foot line plus the potential gained from upright, over the barrier
-    inertia = consts[2] + mass * r * r
-    w2 = s[3] * s[3] + s[4] * s[4]
-    gained = mass * g * r * (math.cos(beta - min(alpha, beta)) - math.cos(beta))
-    tip = (0.5 * inertia * w2 + gained) / barrier
-    td[i, TD_TIP_INDEX] = max(td[i, TD_TIP_INDEX], tip)
-    td[i, TD_FEET] = feet
+    if not judged:
+        # the dwell's statistics
+        td[i, TD_ACCEL] = max(td[i, TD_ACCEL], peak)
+        td[i, TD_SLIDE_INDEX] = max(td[i, TD_SLIDE_INDEX], slide_index)
+        td[i, TD_SLIDE] = max(td[i, TD_SLIDE], math.hypot(dx - td[i, TD_DX], dy - td[i, TD_DY]))
+        mass = consts[0]
+        barrier = mass * g * r * (1.0 - math.cos(beta))
+        # rotational energy about the foot line plus the potential gained from upright, over the barrier
+        inertia = consts[2] + mass * r * r
+        w2 = s[3] * s[3] + s[4] * s[4]
+        gained = mass * g * r * (math.cos(beta - min(alpha, beta)) - math.cos(beta))
+        tip = (0.5 * inertia * w2 + gained) / barrier
+        td[i, TD_TIP_INDEX] = max(td[i, TD_TIP_INDEX], tip)
+        td[i, TD_FEET] = feet
+    # lost on the deck, during the dwell or after it (a judged drone keeps its verdict in the record)
     if alpha > beta:
         st[i] = FAILED
         fl[i] = TIPPED
@@ -353,7 +372,7 @@ def physical_substep(
         st[i] = FAILED
         fl[i] = SLID_OFF
         return
-    if t1 - tc >= tp[T_DWELL] - 1e-9:
+    if not judged and t1 - tc >= tp[T_DWELL] - 1e-9:
         vn = td[i, TD_VN]
         if vn > tp[T_SAFE_V]:
             verdict = HARD
@@ -363,26 +382,3 @@ def physical_substep(
             verdict = UNSETTLED
         td[i, TD_VERDICT] = verdict
         st[i] = LANDED
-        ride[i, 0], ride[i, 1] = dx, dy
-        land[i, L_HEIGHT] = (s[11] - sb[0]) * sb[8]
-
-
-@nb.njit(**_JIT)
-def ride_settled(
-    sw: np.ndarray, i: int, pose: np.ndarray, dx: float, dy: float, height: float
-) -> None:  # pragma: no cover
-    """A judged drone rides the deck: its centre ``height`` above deck point (dx, dy) along the normal,
-    moving with it, attitude kept, rates zero."""
-    x, y, z = deck_point(pose, dx, dy)
-    sf = surface_below(pose, x, y)
-    x, y, z = x + height * sf[6], y + height * sf[7], z + height * sf[8]
-    m = body_to_inertial(load_state(sw, i))
-    sw[i, 0] = m[0] * sf[3] + m[3] * sf[4] + m[6] * sf[5]
-    sw[i, 1] = m[1] * sf[3] + m[4] * sf[4] + m[7] * sf[5]
-    sw[i, 2] = m[2] * sf[3] + m[5] * sf[4] + m[8] * sf[5]
-    sw[i, 3] = 0.0
-    sw[i, 4] = 0.0
-    sw[i, 5] = 0.0
-    sw[i, 9] = x
-    sw[i, 10] = y
-    sw[i, 11] = z

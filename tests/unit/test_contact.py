@@ -32,6 +32,8 @@ GEAR = TD.gear
 EXT = np.array([-10.0, 10.0, -10.0, 10.0])
 H = 0.01  # the simulator's physics sub-step, s
 N_SUB = TD.contact_substeps
+INERTIA = (QUAD.inertia_x, QUAD.inertia_y, QUAD.inertia_z)
+N_SETTLED = TD.settled_substeps(M, INERTIA, H)
 
 
 def still_pose(roll: float = 0.0, pitch: float = 0.0, z: float = 0.0) -> np.ndarray:
@@ -174,13 +176,17 @@ def tilting_deck(roll: float, ramp_s: float, hold_s: float) -> np.ndarray:
     return poses
 
 
+@pytest.mark.parametrize("n_settled", [0, N_SETTLED])
 @pytest.mark.parametrize(("tan_tilt", "slides"), [(0.40, False), (0.55, False), (0.65, True), (0.75, True)])
-def test_a_still_drone_on_a_tilted_deck_slides_only_when_tan_tilt_exceeds_mu_s(tan_tilt: float, slides: bool) -> None:
-    # the deck tilts under the standing drone over 3 s (quasi-statically), then holds for 3 s
+def test_a_still_drone_on_a_tilted_deck_slides_only_when_tan_tilt_exceeds_mu_s(
+    tan_tilt: float, slides: bool, n_settled: int
+) -> None:
+    # the deck tilts under the standing drone over 3 s (quasi-statically), then holds for 3 s; with
+    # the settled gear's fewer sub-steps (n_settled) as the simulator takes them, the same answer
     roll = math.atan(tan_tilt)
     poses = tilting_deck(roll, 3.0, 3.0)
     states, feet, _ = integrate_on_deck(resting(), np.zeros(4), poses, EXT, TD.gear_params(M), CONSTS, H, N_SUB,
-                                        False)  # fmt: skip
+                                        False, n_settled)  # fmt: skip
     # the centre's deck y: the deck rolls about its x axis through the origin
     dy = states[1:, 10] * np.cos(poses[:, 6]) + states[1:, 11] * np.sin(poses[:, 6])
     hold = slice(300, None)
@@ -207,7 +213,8 @@ def test_the_deck_lock_holds_a_drone_that_would_slide() -> None:
     assert np.ptp(deck_y(held)[200:]) < 1e-4
 
 
-def test_a_settled_drone_on_a_sea_state_4_deck_at_idle_does_not_creep() -> None:
+@pytest.mark.parametrize("n_settled", [0, N_SETTLED])
+def test_a_settled_drone_on_a_sea_state_4_deck_at_idle_does_not_creep(n_settled: int) -> None:
     from swarm_env.swarm.simulator import SwarmSimulator
 
     sim = SwarmSimulator("sea_state_4", 1, seed=3)
@@ -234,7 +241,7 @@ def test_a_settled_drone_on_a_sea_state_4_deck_at_idle_does_not_creep() -> None:
     s[0:3] = mat.T @ surf["velocity"]
     idle = TD.idle_thrust_fraction * M * G
     states, feet, _ = integrate_on_deck(s, np.array([idle, 0.0, 0.0, 0.0]), poses[1:], ext, TD.gear_params(M),
-                                        CONSTS, H, N_SUB, False)  # fmt: skip
+                                        CONSTS, H, N_SUB, False, n_settled)  # fmt: skip
     # the drone's deck coordinates: its offset from the deck origin in the deck's axes
     cr, sr, cp, sp, ch, sh = (poses[1:, k] for k in range(10, 16))
     ex = np.stack([ch * cp, sh * cp, -sp], -1)
@@ -245,6 +252,37 @@ def test_a_settled_drone_on_a_sea_state_4_deck_at_idle_does_not_creep() -> None:
     settled = slice(500, None)  # after 5 s
     assert np.ptp(dx[settled]) < 2e-3 and np.ptp(dy[settled]) < 2e-3
     assert abs(dx[-1] - dx[500]) < 1e-3 and abs(dy[-1] - dy[500]) < 1e-3
+
+
+# ------------------------------------------------------------ the settled gear
+
+
+def test_the_stuck_gears_stiffest_mode_is_its_yaw_on_the_friction_springs_and_sets_two_sub_steps() -> None:
+    # yaw about the centre on four tangential springs at r = hypot(b_x, b_y): J_z s^2 + 4 c_t r^2 s + 4 k_t r^2
+    gp = TD.gear_params(M)
+    r2 = GEAR.half_length_m**2 + GEAR.half_width_m**2
+    yaw = np.roots([QUAD.inertia_z, 4 * gp[6] * r2, 4 * gp[5] * r2])
+    modes = TD.stuck_modes(M, INERTIA)
+    assert np.all(modes.real < 0)  # a stuck gear is stable
+    fastest = modes[np.argmax(np.abs(modes))]
+    assert fastest.real == pytest.approx(yaw.real.min(), rel=1e-9)  # -384 1/s
+    # two 5 ms sub-steps put it at |lambda| h = 1.92, inside RK4's stability (2.79); one would not (3.84)
+    assert N_SETTLED == 2
+    # a stiffer gear needs more, never more than the full count
+    stiff = TouchdownConfig(model="physical", gear=GearConfig(stiffness_n_per_m=2400.0))
+    assert stiff.settled_substeps(M, INERTIA, H) == 4
+    assert TouchdownConfig(model="physical", contact_substeps=1).settled_substeps(M, INERTIA, H) == 1
+
+
+def test_one_sub_step_would_leave_the_stuck_gears_yaw_undamped() -> None:
+    # why the settled gear may not take fewer: a yaw rate on a standing drone decays within 0.1 s in
+    # two sub-steps, and not in one (the mode outside RK4's region)
+    s = resting()
+    s[5] = 0.5
+    poses = np.tile(still_pose(), (300, 1))
+    for n_sub, decays in ((N_SETTLED, True), (1, False)):
+        states, _feet, _ = integrate_on_deck(s, np.zeros(4), poses, EXT, TD.gear_params(M), CONSTS, H, n_sub, False)
+        assert (np.abs(states[-100:, 5]).max() < 1e-6) == decays
 
 
 # ------------------------------------------------------------ energy, finiteness

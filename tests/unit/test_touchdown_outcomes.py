@@ -91,18 +91,94 @@ def test_drops_meet_the_deck_at_sqrt_2gh_and_are_judged_by_that_speed() -> None:
     assert set(names) <= set(OUTCOME_NAMES)
 
 
-def test_after_the_dwell_a_judged_drone_rides_the_deck_at_its_settled_height() -> None:
+def test_after_the_dwell_a_judged_drone_stays_at_rest_on_its_gear() -> None:
     sim = SwarmSimulator(still_deck_scenario(TouchdownConfig(model="physical", dwell_s=2.0)), 1, seed=0)
     dropped(sim, np.full(sim.n_drones, 0.02))
     run_free_fall(sim)
     assert np.all(sim.status[0] == Status.LANDED)
-    gear = sim.scenario.touchdown.gear
-    settled = gear.height_m - sim.scenario.quad.mass * G / (4 * gear.stiffness_n_per_m)
-    pads = deck_points(sim.deck[0], sim.slots)
-    assert np.allclose(sim.state[0, :, 11] - pads[:, 2], settled, atol=1e-3)
     # the verdict came 2 s after first contact
     t_contact = sim.touchdown[0, :, Touchdown.TIME]
     assert sim.time[0] == pytest.approx(t_contact.max() + 2.0, abs=0.02)
+    gear = sim.scenario.touchdown.gear
+    settled = gear.height_m - sim.scenario.quad.mass * G / (4 * gear.stiffness_n_per_m)
+    before = sim.state[0].copy()
+    for _ in range(300):  # 3 s more: still physical, on its feet, at rest (a still deck)
+        sim.step(np.zeros((1, sim.n_drones, 4)), direct=True)
+    assert np.all(sim.status[0] == Status.LANDED)
+    pads = deck_points(sim.deck[0], sim.slots)
+    assert np.allclose(sim.state[0, :, 11] - pads[:, 2], settled, atol=1e-3)
+    assert np.abs(sim.state[0, :, 9:12] - before[:, 9:12]).max() < 1e-4
+    assert np.all(sim.world.gear[0][:, 2::3] == 1.0)  # every foot stuck
+
+
+def rolling_deck_scenario(roll_amplitude: float) -> ScenarioConfig:
+    """A still deck that rolls up from level as ``roll_amplitude sin(0.2 t)`` (rad), 1 m of deck beside
+    the slots downhill (deck y from 1 m; the slots are at y = 2 m), a 1 s dwell."""
+    base = still_deck_scenario(TouchdownConfig(model="physical", dwell_s=1.0))
+    x0, x1, _y0, y1 = base.deck.extent
+    deck = dataclasses.replace(base.deck, roll=(Sinusoid(roll_amplitude, 0.2, 0.0),), extent=(x0, x1, 1.0, y1))
+    return base.replace(deck=deck, slot_margin=1.0, max_time=8.0)
+
+
+def judged_then_rolled(roll_amplitude: float) -> tuple[SwarmSimulator, list[np.ndarray], list[float]]:
+    """Drop the swarm 1 cm onto the deck, then run to 7 s: the statuses and the deck roll at each step."""
+    sim = SwarmSimulator(rolling_deck_scenario(roll_amplitude), 1, seed=0)
+    dropped(sim, np.full(sim.n_drones, 0.01))
+    statuses, rolls = [], []
+    zero = np.zeros((1, sim.n_drones, 4))
+    for _ in range(700):
+        sim.step(zero, direct=True)
+        statuses.append(sim.status[0].copy())
+        rolls.append(float(sim.deck[0, 6]))
+    return sim, statuses, rolls
+
+
+def test_a_judged_drone_stays_physical_and_slides_off_when_the_deck_later_rolls_beyond_friction() -> None:
+    # the roll passes atan(mu_s 0.6) = 31 deg at t = 4.0 s, long after the verdicts (about 1.1 s)
+    sim, statuses, rolls = judged_then_rolled(0.75)
+    at = {round(0.01 * (k + 1), 2): s for k, s in enumerate(statuses)}
+    # judged SAFE on a deck still rolled under 10 deg, then at rest in settled contact ...
+    assert np.all(at[1.3] == Status.LANDED)
+    assert np.all(sim.touchdown[0, :, Touchdown.VERDICT] == Verdict.SAFE)
+    # ... held by friction until the roll passes mu_s ...
+    slide_from = next(k for k, r in enumerate(rolls) if math.tan(r) > 0.6)
+    assert np.all(statuses[slide_from - 1] == Status.LANDED)
+    # ... then down the deck and off its edge: a loss, recorded when it happens, the verdict kept
+    assert np.all(sim.status[0] == Status.FAILED)
+    assert np.all(sim.failure[0] == Failure.SLID_OFF)
+    assert np.all(sim.records().outcome_names()[0] == "slid_off")
+    assert np.all(sim.touchdown[0, :, Touchdown.VERDICT] == Verdict.SAFE)
+    assert not SafetyThresholds().safe(sim.touchdown, sim.status).any()
+    lost = [next(k for k, s in enumerate(statuses) if s[i] == Status.FAILED) for i in range(sim.n_drones)]
+    assert min(lost) > slide_from  # after the roll passed friction, not at the verdict
+
+
+def test_a_judged_drone_holds_on_a_deck_that_rolls_up_to_just_below_friction() -> None:
+    # the roll peaks at 0.5 rad: tan 0.546 < mu_s 0.6, a friction use of 0.91 (full contact sub-steps)
+    sim, _statuses, rolls = judged_then_rolled(0.5)
+    assert max(rolls) == pytest.approx(0.5, abs=0.01)
+    assert np.all(sim.status[0] == Status.LANDED)
+    assert np.all(sim.touchdown[0, :, Touchdown.VERDICT] == Verdict.SAFE)
+    # its deck y: the deck rolls about its x axis through the origin; only the feet's elastic give
+    dy = sim.state[0, :, 10] * math.cos(rolls[-1]) + sim.state[0, :, 11] * math.sin(rolls[-1])
+    assert np.all(np.abs(dy - 2.0) < 0.01)
+
+
+def test_a_drone_hitting_a_landed_one_is_a_collision_for_both_under_the_physical_model() -> None:
+    from swarm_env.swarm.step_parts import collisions
+
+    def collide(landed_collide: bool) -> tuple[list[int], list[int]]:
+        sw = np.zeros((3, 12))
+        sw[:, 9] = [0.0, 0.5, 10.0]  # drone 1 hits drone 0; drone 2 far away
+        st = np.array([Status.LANDED, Status.FLYING, Status.LANDED], dtype=np.int8)
+        fl = np.zeros(3, dtype=np.int8)
+        collisions(sw, st, fl, 1.0, landed_collide)
+        return st.tolist(), fl.tolist()
+
+    # physical: the landed drone stays on its gear, so it is lost too
+    assert collide(True) == ([Status.FAILED, Status.FAILED, Status.LANDED], [Failure.COLLISION, Failure.COLLISION, 0])
+    # instant (v0.1): the flying drone fails alone
+    assert collide(False) == ([Status.LANDED, Status.FAILED, Status.LANDED], [0, Failure.COLLISION, 0])
 
 
 def test_on_a_deck_tilted_beyond_friction_drones_slide_unless_the_lock_holds_them() -> None:

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from baselines.model_files import CONFIG_KEYS
-from baselines.policies import Policy
+from baselines.policies import Policy, recorded_airframe
 from swarm_env.errors import ConfigError
 from swarm_env.rl.actions import N_ACTIONS
 from swarm_env.rl.observations import OBS_DIM
@@ -192,6 +192,7 @@ class ONNXPolicy(Policy):
         self.action_repeat = task.action_repeat
         self.actions = task.actions
         self.lqri_q_diagonal = task.lqri_q_diagonal
+        self.airframe = recorded_airframe(self.config)
         self.needs_observations = True
         self.session = onnxruntime_session(model)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()

@@ -51,6 +51,7 @@ __all__ = [
     "load_model",
     "load_vecnormalize",
     "read_model_config",
+    "recorded_airframe",
 ]
 
 #: Spec strings of the LQR-I baselines, by law.
@@ -72,9 +73,13 @@ class Policy(abc.ABC):
         actions: the action scales the policy was trained with.
         lqri_q_diagonal: the LQR-I design's Q diagonal under the policy's actions, when it
             is not the scenario's (see :class:`~swarm_env.rl.task.TaskConfig`); ``None``: the scenario's.
+        airframe: the airframe the policy was trained on (its ``config.json``'s ``airframe``): its
+            drones are that airframe on every scenario; ``None`` (the LQR-I baselines, and models
+            that record none): the scenario's.
     """
 
     lqri_q_diagonal: tuple[float, ...] | None = None
+    airframe: str | None = None
     name: str
     action_mode: str
     baseline: str
@@ -94,6 +99,7 @@ class Policy(abc.ABC):
             action_repeat=int(self.action_repeat),
             actions=self.actions,
             lqri_q_diagonal=self.lqri_q_diagonal,
+            airframe=self.airframe,
         )
 
     @abc.abstractmethod
@@ -117,6 +123,8 @@ class Policy(abc.ABC):
         }
         if self.lqri_q_diagonal is not None:
             info["lqri_q_diagonal"] = list(self.lqri_q_diagonal)
+        if self.airframe is not None:
+            info["airframe"] = self.airframe
         return info
 
     def __repr__(self) -> str:
@@ -207,6 +215,7 @@ class SB3Policy(Policy):
         self.action_repeat = task.action_repeat
         self.actions = task.actions
         self.lqri_q_diagonal = task.lqri_q_diagonal
+        self.airframe = recorded_airframe(self.config)
         self.needs_observations = True
         self.model = load_model(self.algo, path / "model.zip")
         self.vecnormalize = load_vecnormalize(path / "vecnormalize.pkl")
@@ -234,6 +243,13 @@ class SB3Policy(Policy):
             "directory": str(self.directory),
             "vecnormalize": self.vecnormalize is not None,
         }
+
+
+def recorded_airframe(config: dict[str, Any]) -> str | None:
+    """The airframe a trained policy's ``config.json`` (or ONNX sidecar) records, checked already by
+    :meth:`TaskConfig.from_dict`; ``None`` for one written before airframes were recorded."""
+    name = config.get("airframe")
+    return name if isinstance(name, str) else None
 
 
 def _trained_task(path: Path, config: dict[str, Any]) -> TaskConfig:

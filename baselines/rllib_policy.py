@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.policies import Policy
+from baselines.policies import Policy, recorded_airframe
 from swarm_env.errors import ConfigError
 from swarm_env.rl.actions import N_ACTIONS
 from swarm_env.rl.observations import OBS_DIM
@@ -149,6 +149,7 @@ class RLlibPolicy(Policy):
         self.action_repeat = task.action_repeat
         self.actions = task.actions
         self.lqri_q_diagonal = task.lqri_q_diagonal
+        self.airframe = recorded_airframe(self.config)
         self.needs_observations = True
         self.modules = _read_layers(path / "policy.npz", self.config)
         self._set_mapping(self.config["modules"], path / "config.json")
@@ -164,6 +165,7 @@ class RLlibPolicy(Policy):
         self.algo, self.trained_scenario = RLLIB_ALGO, task.scenario.name
         self.action_mode, self.baseline = task.action_mode.value, task.baseline.value
         self.action_repeat, self.actions, self.needs_observations = task.action_repeat, task.actions, True
+        self.lqri_q_diagonal, self.airframe = task.lqri_q_diagonal, task.airframe or task.scenario.airframe
         self.modules = layers
         self._set_mapping(modules, Path("modules"))
         return self

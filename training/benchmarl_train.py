@@ -277,7 +277,7 @@ def run_benchmarl_from_args(args: Any, prog: str) -> int:
     try:
         cfg = load_config(
             args.config, args.overrides, algo="ppo", scenario=args.scenario, timesteps=args.timesteps, seed=args.seed,
-            action_mode=args.action_mode, baseline=args.baseline,
+            action_mode=args.action_mode, baseline=args.baseline, airframe=getattr(args, "airframe", None),
         )  # fmt: skip
     except TypeError as exc:  # an unknown key
         raise ConfigError(str(exc)) from None

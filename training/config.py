@@ -22,6 +22,7 @@ import numpy as np
 from baselines.policies import ALGOS
 from swarm_env import validation as v
 from swarm_env.errors import ConfigError
+from swarm_env.physics.airframe import airframe_by_name
 from swarm_env.rl.actions import ACTION_MODES, ActionConfig
 from swarm_env.rl.rewards import RewardConfig
 from swarm_env.rl.task import TaskConfig
@@ -38,7 +39,7 @@ FIELD_KINDS: dict[str, str] = {
     "batch_size": "int", "n_epochs": "int", "ent_coef": "float", "log_std_init": "float", "net_arch": "int list",
     "normalize_reward": "bool", "eval_every": "int", "eval_episodes": "int", "eval_seed": "int",
     "checkpoint_every": "int", "torch_threads": "int", "curriculum_start": "float", "curriculum_timesteps": "int",
-    "rewards": "table", "actions": "actions table", "lqri_q_diagonal": "q",
+    "rewards": "table", "actions": "actions table", "lqri_q_diagonal": "q", "airframe": "airframe",
 }  # fmt: skip
 _EXPECTED = {
     "str": "a string",
@@ -49,6 +50,7 @@ _EXPECTED = {
     "table": "a table of reward weights such as {success = 5.0}",
     "actions table": "a table of action scales such as {setpoint_scale = [5.0, 5.0, 2.0, 0.5]}",
     "q": "a list of the 15 diagonal weights of the LQR-I's Q such as [0.0885, ...]",
+    "airframe": "the name of an airframe such as heavy_maritime",
 }
 #: The largest value of each integer field (beyond it a run would not fit in memory or time).
 INT_LIMITS: dict[str, int] = {
@@ -75,6 +77,8 @@ def _kind_ok(kind: str, value: Any) -> bool:
         return isinstance(value, tuple) and all(_is_int(n) for n in value)
     if kind == "actions table":
         return isinstance(value, ActionConfig)
+    if kind == "airframe":
+        return value is None or isinstance(value, str)
     if kind == "q":
         return value is None or (
             isinstance(value, tuple) and all(_is_int(x) or isinstance(x, (float, np.floating)) for x in value)
@@ -128,6 +132,11 @@ class TrainConfig:
             policy carries it into every evaluation.
         actions: action scales (an ``[actions]`` table: ``setpoint_scale``, ``residual_torque``...;
             default :class:`~swarm_env.rl.actions.ActionConfig`'s).
+        airframe: the airframe the drones are in training (``swarm-land train --airframe NAME``; a
+            name of :data:`~swarm_env.physics.airframe.AIRFRAMES`), ``None`` for the scenario's
+            (``paper_quad`` in every preset; naming the scenario's own is the same as ``None``).
+            ``config.json`` records the airframe trained on, and the trained policy flies it
+            wherever it is evaluated (:class:`~swarm_env.rl.task.TaskConfig`).
     """
 
     algo: str = "ppo"
@@ -157,6 +166,7 @@ class TrainConfig:
     rewards: RewardConfig = field(default_factory=RewardConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
     lqri_q_diagonal: tuple[float, ...] | None = None
+    airframe: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.lqri_q_diagonal, list):
@@ -218,6 +228,10 @@ class TrainConfig:
         object.__setattr__(self, "net_arch", tuple(int(n) for n in self.net_arch))
         if self.lqri_q_diagonal is not None:
             object.__setattr__(self, "lqri_q_diagonal", q_diagonal_weights("lqri_q_diagonal", self.lqri_q_diagonal))
+        if self.airframe is not None:
+            airframe_by_name(self.airframe)  # one line naming the presets for an unknown name
+            if self.airframe == make_scenario(self.scenario).airframe:  # the scenario's own: one way to say it
+                object.__setattr__(self, "airframe", None)
 
     def curriculum_fraction(self, timesteps: int) -> float:
         """The width of the randomisation ranges after ``timesteps``, a fraction of the full width."""
@@ -237,6 +251,7 @@ class TrainConfig:
             rewards=self.rewards,
             actions=self.actions,
             lqri_q_diagonal=self.lqri_q_diagonal,
+            airframe=self.airframe,
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -246,6 +261,7 @@ class TrainConfig:
         d["rewards"] = self.rewards.to_dict()
         d["actions"] = dataclasses.asdict(self.actions)
         d["lqri_q_diagonal"] = None if self.lqri_q_diagonal is None else list(self.lqri_q_diagonal)
+        d["airframe"] = self.airframe or make_scenario(self.scenario).airframe  # the airframe trained on, by name
         return d
 
     @classmethod

@@ -39,7 +39,7 @@ def run_rllib_from_args(args: argparse.Namespace, prog: str) -> int:
 
     cfg, rl = load_rllib_config(
         args.config, args.overrides, algo=args.algo, scenario=args.scenario, timesteps=args.timesteps, seed=args.seed,
-        action_mode=args.action_mode, baseline=args.baseline,
+        action_mode=args.action_mode, baseline=args.baseline, airframe=getattr(args, "airframe", None),
     )  # fmt: skip
 
     def note(message: str) -> None:

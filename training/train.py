@@ -113,6 +113,7 @@ def _live_policy(model: Any, venv: Any, cfg: TrainConfig) -> Any:
             self.needs_observations = True
             self.actions = task.actions
             self.lqri_q_diagonal = task.lqri_q_diagonal
+            self.airframe = task.airframe or task.scenario.airframe  # the training airframe, evaluated as trained
 
         def act(self, obs: np.ndarray) -> np.ndarray:
             flat = obs.reshape(-1, obs.shape[-1])

@@ -37,6 +37,8 @@ __all__ = ["ALGOS", "MAX_TIMESTEPS", "PROG", "add_arguments", "main", "run_from_
 # parser is built without importing the simulator, so that `swarm-land train --help` is instant.
 ALGOS = ("ppo", "sac")
 MAX_TIMESTEPS = 10**12
+#: The airframe presets (a copy of swarm_env.physics.airframe.AIRFRAMES' names, checked by a test).
+AIRFRAME_NAMES = ("heavy_maritime", "paper_quad")
 #: The algorithms of ``--backend benchmarl`` (a copy of training.benchmarl_train's, checked by a test).
 BENCHMARL_ALGOS = ("mappo", "ippo")
 
@@ -69,6 +71,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=seed_argument, metavar="K", help="training seed, >= 0 (default: 0)")
     parser.add_argument("--action-mode", dest="action_mode", help="residual, setpoint or direct (default: setpoint)")
     parser.add_argument("--baseline", help="LQR-I law underneath: paper or tracking (default: paper)")
+    parser.add_argument(
+        "--airframe", choices=AIRFRAME_NAMES, default=None, metavar="NAME",
+        help=f"train on drones of this airframe, one of {', '.join(AIRFRAME_NAMES)} (default: the scenario's, "
+        "paper_quad in every preset); recorded in config.json, and eval flies the policy on it",
+    )  # fmt: skip
     parser.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override a config field (TOML value: true, 3e-4, [64, 64], rough_sea; rewards.success=10)",
@@ -117,7 +124,7 @@ def run_from_args(args: argparse.Namespace, prog: str = "swarm-land train") -> i
     try:
         cfg = load_config(
             args.config, args.overrides, base=base, algo=args.algo, scenario=args.scenario, timesteps=args.timesteps,
-            seed=args.seed, action_mode=args.action_mode, baseline=args.baseline,
+            seed=args.seed, action_mode=args.action_mode, baseline=args.baseline, airframe=args.airframe,
         )  # fmt: skip
     except TypeError as exc:  # an unknown key
         raise ConfigError(str(exc)) from None

@@ -149,7 +149,9 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
         v.reject_unknown("SwarmMultiAgentEnv config", cfg, ENV_CONFIG_KEYS)
         self.task = _task_of(cfg.get("task"))
         self.par_env = SwarmLandingEnv(
-            scenario=self.task.scenario, action_mode=self.task.action_mode.value, baseline=self.task.baseline.value,
+            # the scenario as flown: the task's airframe and LQR-I design (TaskConfig.simulated_scenario)
+            scenario=self.task.simulated_scenario, action_mode=self.task.action_mode.value,
+            baseline=self.task.baseline.value,
             render_mode=cfg.get("render_mode"), max_cycles=cfg.get("max_cycles"), rewards=self.task.rewards,
             actions=self.task.actions,
         )  # fmt: skip

@@ -196,6 +196,14 @@ def test_policy_mapping_one_shared_or_one_per_tree_level():
         level("drone_10")
 
 
+def test_the_env_flies_the_tasks_airframe_and_lqri_design():
+    from swarm_env.physics.airframe import HEAVY_MARITIME
+
+    q = (100.0, 100.0, 6000.0, 1080.0, 1080.0, 1080.0, 180.0, 180.0, 180.0, 100.0, 100.0, 1000.0, 10.0, 10.0, 3e4)
+    env = SwarmMultiAgentEnv({"task": TaskConfig(scenario="rough_sea", airframe="heavy_maritime", lqri_q_diagonal=q)})
+    assert env.par_env.scenario.quad == HEAVY_MARITIME.quad and env.par_env.scenario.controller.q_diagonal == q
+
+
 def test_bad_env_config_is_named():
     with pytest.raises(TypeError, match="seeed"):
         SwarmMultiAgentEnv({"seeed": 1})

@@ -13,10 +13,14 @@ import pytest
 from baselines.evaluate import evaluate
 from baselines.policies import SB3Policy
 from swarm_env.errors import ConfigError
+from swarm_env.physics.airframe import AIRFRAMES, HEAVY_MARITIME
 from swarm_env.rl.actions import ActionConfig
 from swarm_env.rl.rewards import RewardConfig
 from swarm_env.rl.task import TaskConfig
+from swarm_env.swarm.airframes import apply_airframe
+from swarm_env.swarm.scenario import make_scenario
 from swarm_land.cli import main
+from training import train_residual
 from training.config import TrainConfig, load_config
 from training.train import selection_score
 from training.train_residual import train
@@ -88,6 +92,38 @@ def test_the_lqri_design_is_a_field_of_the_config_and_reaches_the_task():
     assert TrainConfig.from_dict(cfg.to_dict()) == cfg
     assert TaskConfig.from_dict(cfg.to_dict()).lqri_q_diagonal == tuple(q)  # what a trained policy rebuilds
     assert load_config(None, []).task.lqri_q_diagonal is None
+
+
+def test_the_airframe_is_a_field_of_the_config_recorded_by_the_run_and_flown_by_eval(tmp_path, capsys):
+    heavy = load_config(None, [], airframe="heavy_maritime")
+    assert heavy.task.simulated_scenario.quad == HEAVY_MARITIME.quad and TrainConfig.from_dict(heavy.to_dict()) == heavy
+    assert load_config(None, ["airframe=paper_quad"]) == load_config(None, [])  # the scenario's own: one way to say it
+    assert load_config(None, []).to_dict()["airframe"] == "paper_quad"  # recorded by name either way
+    with pytest.raises(ConfigError, match=r"airframe: expected one of \['heavy_maritime', 'paper_quad'\], got 'blimp'"):
+        load_config(None, ["airframe=blimp"])
+    assert tuple(sorted(AIRFRAMES)) == train_residual.AIRFRAME_NAMES  # the parser's light copy
+    assert main(["train", "--airframe", "blimp", "--out", str(tmp_path / "x")]) == 2  # argparse's choices
+    assert "invalid choice: 'blimp'" in capsys.readouterr().err
+
+    out = tmp_path / "heavy"
+    args = ["train", "--scenario", "paper", "--airframe", "heavy_maritime", "--out", str(out), "--no-progress", *TINY]
+    assert main(args) == 0
+    assert json.loads((out / "config.json").read_text())["airframe"] == "heavy_maritime"
+    assert json.loads((out / "best" / "config.json").read_text())["airframe"] == "heavy_maritime"
+    policy = SB3Policy(out)
+    assert policy.airframe == "heavy_maritime" and policy.describe()["airframe"] == "heavy_maritime"
+    # eval flies it: the episode is the paper scenario flown by the heavy airframe, not by paper_quad
+    flown = evaluate(policy, "paper", 1, 5, progress=False)
+    policy.airframe = None  # as if it recorded none: the scenario's airframe
+    as_heavy = evaluate(policy, apply_airframe(make_scenario("paper"), "heavy_maritime"), 1, 5, progress=False)
+    as_paper = evaluate(policy, "paper", 1, 5, progress=False)
+    energy = "impact_energy_j"
+    assert flown.summary[energy] == as_heavy.summary[energy] != as_paper.summary[energy]
+    eval_dir = tmp_path / "eval"
+    assert main(["eval", "--policy", str(out), "--episodes", "1", "--seed", "5", "--out", str(eval_dir),
+                 "--no-progress", "--no-figures"]) == 0  # fmt: skip
+    entry = json.loads((eval_dir / "summary.json").read_text())["entries"][0]
+    assert entry["policy_info"]["airframe"] == "heavy_maritime" and entry[energy] == flown.summary[energy]
 
 
 def test_action_scales_are_a_table_of_the_config_and_reach_the_task():

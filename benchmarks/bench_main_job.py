@@ -13,9 +13,10 @@ For each version (this checkout's ``HEAD`` and ``--previous``, default ``ff8c99f
   same commands with the cache the first clone left (a user's second checkout, or a new venv);
 * **warm re-run**: ``swarm-land reproduce`` again in the second clone (everything cached).
 
-Each row gives the seconds of ``venv``, ``pip install`` and ``reproduce`` and their sum (the
-clone itself, about 0.1 s, is not counted), and the 1-minute load average before the row: the
-machine may be shared, so compare rows taken at similar loads. pip's caches are whatever this
+Each row gives the wall-clock seconds of ``venv``, ``pip install`` and ``reproduce`` and their sum
+(the clone itself, about 0.1 s, is not counted), the CPU seconds (user + system) of ``reproduce`` and
+of the three, and the 1-minute load average before the row. The machine may be shared: the wall
+clock then stretches with the load, the CPU seconds much less. pip's caches are whatever this
 machine has (the dependencies are wheels, so nothing is built but the project's editable wheel).
 ``NUMBA_CACHE_DIR`` is removed from the children's environment.
 
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -47,12 +49,18 @@ def _load() -> float:
     return os.getloadavg()[0]
 
 
-def _timed(command: list[str], cwd: Path, env: dict[str, str]) -> float:
-    start = time.perf_counter()
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _timed(command: list[str], cwd: Path, env: dict[str, str]) -> tuple[float, float]:
+    """Wall-clock and CPU seconds (user + system, of the command and every process it waited for)."""
+    cpu, start = _children_cpu(), time.perf_counter()
     done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True)
     if done.returncode != 0:
         raise SystemExit(f"bench_main_job: {' '.join(command)} failed in {cwd} ({done.returncode}):\n{done.stderr}")
-    return time.perf_counter() - start
+    return time.perf_counter() - start, _children_cpu() - cpu
 
 
 def main_job(commit: str, where: Path, cache: Path) -> dict[str, float]:
@@ -62,10 +70,13 @@ def main_job(commit: str, where: Path, cache: Path) -> dict[str, float]:
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "VIRTUAL_ENV", "PYTHONPATH")}
     env["XDG_CACHE_HOME"] = str(cache)
     load = _load()
-    venv = _timed(["python3", "-m", "venv", ".venv"], where, env)
-    pip = _timed([".venv/bin/pip", "install", "-q", "-e", "."], where, env)
-    reproduce = _timed([".venv/bin/swarm-land", "reproduce"], where, env)
-    return {"load": load, "venv_s": venv, "pip_s": pip, "reproduce_s": reproduce, "total_s": venv + pip + reproduce}
+    venv, venv_cpu = _timed(["python3", "-m", "venv", ".venv"], where, env)
+    pip, pip_cpu = _timed([".venv/bin/pip", "install", "-q", "-e", "."], where, env)
+    reproduce, reproduce_cpu = _timed([".venv/bin/swarm-land", "reproduce"], where, env)
+    return {
+        "load": load, "venv_s": venv, "pip_s": pip, "reproduce_s": reproduce, "total_s": venv + pip + reproduce,
+        "reproduce_cpu_s": reproduce_cpu, "total_cpu_s": venv_cpu + pip_cpu + reproduce_cpu,
+    }  # fmt: skip
 
 
 def rerun(where: Path, cache: Path) -> dict[str, float]:
@@ -73,8 +84,8 @@ def rerun(where: Path, cache: Path) -> dict[str, float]:
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "VIRTUAL_ENV", "PYTHONPATH")}
     env["XDG_CACHE_HOME"] = str(cache)
     load = _load()
-    reproduce = _timed([".venv/bin/swarm-land", "reproduce", "--overwrite"], where, env)
-    return {"load": load, "reproduce_s": reproduce, "total_s": reproduce}
+    reproduce, cpu = _timed([".venv/bin/swarm-land", "reproduce", "--overwrite"], where, env)
+    return {"load": load, "reproduce_s": reproduce, "total_s": reproduce, "reproduce_cpu_s": cpu, "total_cpu_s": cpu}
 
 
 def measure(commit: str, repeats: int, scratch: Path) -> list[dict[str, Any]]:
@@ -100,7 +111,10 @@ def _cell(row: dict[str, Any], key: str) -> str:
 
 
 def _line(row: dict[str, Any]) -> str:
-    return f"  {row['commit']} #{row['repeat']} {row['case']}: total {row['total_s']:.1f} s (load {row['load']:.2f})"
+    return (
+        f"  {row['commit']} #{row['repeat']} {row['case']}: total {row['total_s']:.1f} s, "
+        f"{row['total_cpu_s']:.1f} CPU s (load {row['load']:.2f})"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,10 +137,11 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if not args.keep:
             shutil.rmtree(scratch, ignore_errors=True)
-    header = ("commit", "case", "#", "load", "venv s", "pip s", "reproduce s", "total s")
+    header = ("commit", "case", "#", "load", "venv s", "pip s", "reproduce s", "total s", "reproduce CPU s",
+              "total CPU s")  # fmt: skip
     table = [
         (r["commit"], r["case"], str(r["repeat"]), f"{r['load']:.2f}", _cell(r, "venv_s"), _cell(r, "pip_s"),
-         _cell(r, "reproduce_s"), f"{r['total_s']:.1f}")
+         _cell(r, "reproduce_s"), f"{r['total_s']:.1f}", _cell(r, "reproduce_cpu_s"), _cell(r, "total_cpu_s"))
         for r in rows
     ]  # fmt: skip
     print(text_table(header, table))

@@ -1,4 +1,4 @@
-"""The robustness map: policies evaluated over a grid of sea state x ship speed x wind turbulence.
+"""The robustness map: policies evaluated over a grid of sea state x ship speed x wind turbulence (x sensing).
 
 A *cell* is one sea state (Bales, :func:`~swarm_env.physics.sea.sea_state`), one ship speed
 (fixed for every episode; the course is still drawn per episode) and one Dryden turbulence
@@ -18,6 +18,18 @@ base scenario, thresholds, policies, reference policies, workers, backend, wall 
 ``policies`` (one per policy: ``policy``, ``reference``, ``policy_info``, ``cells``: one
 :func:`cell_entry` per cell), ``below_reference`` (a list, or ``null`` without a reference row)
 and ``worst`` (each policy's lowest safe-touchdown rates, cell names).
+
+A fourth axis, **sensing**, is optional: a cell with ``sensing`` set (one of :data:`SENSING_PRESETS`:
+``ideal``, ``rtk``, ``gnss``, the presets of :mod:`swarm_env.physics.sensors`) replaces the drones' and
+the deck's sensing with that preset (named ``ss4-v2-moderate-gnss``); ``None`` (the default) keeps the
+base's own (``rtk`` in the real-sea presets), and the name has no suffix.
+
+When the base scenario flies the recovery procedure (``[recovery] enabled``; the real-sea presets),
+each cell's row also has the recovery report's figures (:data:`CELL_RECOVERY`, from
+:mod:`baselines.recovery_report`): the in-envelope SAFE rate of attempted recoveries, losses per 1000
+recoveries (all kinds and by kind), the share of episodes recovering every drone within the budget,
+makespan and clearance-to-touchdown p50 / p95, wave-offs per recovery, the in-envelope episodes, and
+out of envelope the landing attempts, holds and losses.
 """
 
 from __future__ import annotations
@@ -37,8 +49,9 @@ if TYPE_CHECKING:  # the simulator is imported when a map runs: `swarm-land robu
     from swarm_env.swarm.scenario import ScenarioConfig
 
 __all__ = [
-    "BASE_SCENARIO", "CELL_MEANS", "CELL_RATES", "DEFAULT_EPISODES", "DEFAULT_SEED", "JSON_FILE",
-    "REFERENCE_POLICIES", "SEA_STATES", "SPEEDS_MPS", "TURBULENCE", "TURBULENCE_LEVELS", "Cell", "Evaluator",
+    "BASE_SCENARIO", "CELL_MEANS", "CELL_RATES", "CELL_RECOVERY", "DEFAULT_EPISODES", "DEFAULT_SEED", "JSON_FILE",
+    "REFERENCE_POLICIES", "SEA_STATES", "SENSING_PRESETS", "SPEEDS_MPS", "TURBULENCE", "TURBULENCE_LEVELS", "Cell",
+    "Evaluator",
     "RobustnessMap", "cell_entry", "check_base", "local_evaluator", "make_grid", "run_map",
 ]  # fmt: skip
 
@@ -48,6 +61,8 @@ SPEEDS_MPS = (0.0, 1.0, 2.0, 3.0)
 TURBULENCE = ("light", "moderate", "severe")
 #: Turbulence levels a cell may take (MIL-HDBK-1797's, and none: the mean wind alone).
 TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
+#: Sensing presets a cell may take (``swarm_env.physics.sensors.SENSOR_PRESETS``; the drones' and the deck's).
+SENSING_PRESETS = ("ideal", "rtk", "gnss")
 #: The fastest ship speed a cell may take, m/s (:class:`~swarm_env.physics.ship.ShipConfig`'s bound).
 MAX_SPEED_MPS = 30.0
 BASE_SCENARIO = "sea_state_4"
@@ -58,6 +73,12 @@ JSON_FILE = "robustness.json"
 #: A cell's rates and means (summary keys), each with a ``<key>_ci95`` interval in :func:`cell_entry`.
 CELL_RATES = ("landed_rate", "safe_touchdown_rate", "on_slot_rate")
 CELL_MEANS = ("landing_error_m", "impact_energy_j")
+#: A cell's recovery figures (with the recovery procedure on), by the report's key (``in_envelope`` part,
+#: unless said): ``recovery_<name>`` in the cell's row.
+CELL_RECOVERY = (
+    "safe_rate", "safe_rate_ci95", "losses_per_1000", "losses_per_1000_ci95", "losses_per_1000_by_kind",
+    "all_recovered_share", "all_recovered_share_ci95", "waveoffs_per_recovery", "episodes", "attempted",
+)  # fmt: skip
 _FORMAT = 1
 
 #: Evaluates policies on scenarios: ``(policies, scenarios, episodes, seed) -> results``, one per
@@ -73,6 +94,8 @@ class Cell:
         sea_state: Bales sea state, 3..6.
         speed_mps: the ship's speed through the water, m/s, in [0, 30].
         turbulence: Dryden turbulence level, one of :data:`TURBULENCE_LEVELS`.
+        sensing: the drones' and the deck's sensing preset, one of :data:`SENSING_PRESETS`; ``None``:
+            the base scenario's own.
 
     Raises:
         ConfigError: for a value outside these.
@@ -81,6 +104,7 @@ class Cell:
     sea_state: int
     speed_mps: float
     turbulence: str
+    sensing: str | None = None
 
     def __post_init__(self) -> None:
         n = self.sea_state
@@ -91,12 +115,15 @@ class Cell:
             raise ConfigError(f"ship speed: expected a number in [0, {MAX_SPEED_MPS:g}] m/s, got {s!r}")
         if self.turbulence not in TURBULENCE_LEVELS:
             raise ConfigError(f"turbulence: expected one of {', '.join(TURBULENCE_LEVELS)}, got {self.turbulence!r}")
+        if self.sensing is not None and self.sensing not in SENSING_PRESETS:
+            raise ConfigError(f"sensing: expected one of {', '.join(SENSING_PRESETS)}, got {self.sensing!r}")
         object.__setattr__(self, "speed_mps", float(s))
 
     @property
     def name(self) -> str:
-        """``ss<sea state>-v<speed>-<turbulence>``, e.g. ``ss4-v2-moderate``."""
-        return f"ss{self.sea_state}-v{self.speed_mps:g}-{self.turbulence}"
+        """``ss<sea state>-v<speed>-<turbulence>[-<sensing>]``, e.g. ``ss4-v2-moderate``, ``ss4-v2-moderate-gnss``."""
+        base = f"ss{self.sea_state}-v{self.speed_mps:g}-{self.turbulence}"
+        return base if self.sensing is None else f"{base}-{self.sensing}"
 
     def scenario(self, base: ScenarioConfig | str = BASE_SCENARIO) -> ScenarioConfig:
         """``base`` with this cell's sea, a fixed ship speed and this turbulence level, named :attr:`name`.
@@ -107,11 +134,19 @@ class Cell:
         from swarm_env.physics.sea import sea_state
 
         config = check_base(base)
+        sensing: dict[str, Any] = {}
+        if self.sensing is not None:
+            from swarm_env.physics.sensors import deck_sensing_preset, sensor_preset
+
+            dt = config.control_period
+            sensing = {"sensors": sensor_preset(self.sensing, control_period=dt),
+                       "deck_sensing": deck_sensing_preset(self.sensing, control_period=dt)}  # fmt: skip
         return config.replace(
             name=self.name,
             sea=sea_state(self.sea_state),
             ship=replace(config.ship, speed_range_mps=(self.speed_mps, self.speed_mps)),
             wind=replace(config.wind, turbulence=self.turbulence),
+            **sensing,
         )
 
 
@@ -142,18 +177,18 @@ def check_base(base: ScenarioConfig | str) -> ScenarioConfig:
 
 def make_grid(
     sea_states: Sequence[int] = SEA_STATES, speeds_mps: Sequence[float] = SPEEDS_MPS,
-    turbulence: Sequence[str] = TURBULENCE,
+    turbulence: Sequence[str] = TURBULENCE, sensing: Sequence[str | None] = (None,),
 ) -> tuple[Cell, ...]:  # fmt: skip
-    """Every cell of the axes (duplicates dropped), sea-state-major, then speed, then turbulence.
+    """Every cell of the axes (duplicates dropped), sea-state-major, then speed, then turbulence, then sensing.
 
     Raises:
         ConfigError: for an empty axis or a bad value (see :class:`Cell`).
     """
-    axes = {"sea states": sea_states, "ship speeds": speeds_mps, "turbulence levels": turbulence}
+    axes = {"sea states": sea_states, "ship speeds": speeds_mps, "turbulence levels": turbulence, "sensing": sensing}
     for label, axis in axes.items():
         if len(axis) == 0:
             raise ConfigError(f"{label}: expected at least one value, got none")
-    cells = [Cell(n, s, t) for n in sea_states for s in speeds_mps for t in turbulence]
+    cells = [Cell(n, s, t, m) for n in sea_states for s in speeds_mps for t in turbulence for m in sensing]
     return tuple(dict.fromkeys(cells))
 
 
@@ -164,9 +199,15 @@ def cell_entry(cell: Cell, summary: dict[str, Any]) -> dict[str, Any]:
     ``_ci95``; the :data:`CELL_MEANS` over the drones that landed (``None`` if none did) and their
     ``_ci95``; ``n_landed``, ``failures`` (drone-episodes by reason), ``episodes``, ``seed``,
     ``n_drone_episodes``, ``distinct_episodes``, ``wall_time_s``. Intervals: 95 %, resampling episodes.
+    A cell with a sensing preset has ``sensing``; a summary with a recovery report adds ``recovery_<key>``
+    for each :data:`CELL_RECOVERY` key, ``recovery_makespan_p50_s``, ``recovery_makespan_p95_s``,
+    ``recovery_clearance_to_touchdown_p50_s``, ``..._p95_s``, ``recovery_envelope`` (episodes by verdict) and
+    ``recovery_out_of_envelope`` (landing attempts, holds, losses).
     """
     out: dict[str, Any] = {"cell": cell.name, "sea_state": cell.sea_state, "speed_mps": cell.speed_mps,
                            "turbulence": cell.turbulence}  # fmt: skip
+    if cell.sensing is not None:
+        out["sensing"] = cell.sensing
     for key in CELL_RATES:
         out[key], out[f"{key}_ci95"] = summary[key], summary[f"{key}_ci95"]
     for key in CELL_MEANS:
@@ -175,6 +216,16 @@ def cell_entry(cell: Cell, summary: dict[str, Any]) -> dict[str, Any]:
     out["failures"] = dict(summary["failures"])
     for key in ("episodes", "seed", "n_drone_episodes", "distinct_episodes", "wall_time_s"):
         out[key] = summary[key]
+    report = summary.get("recovery")
+    if report is not None:
+        inside = report["in_envelope"]
+        for key in CELL_RECOVERY:
+            out[f"recovery_{key}"] = inside[key]
+        for key, part in (("makespan", "makespan_s"), ("clearance_to_touchdown", "clearance_to_touchdown_s")):
+            out[f"recovery_{key}_p50_s"], out[f"recovery_{key}_p95_s"] = inside[part]["p50"], inside[part]["p95"]
+        out["recovery_envelope"] = dict(report["envelope"])
+        outside = report["out_of_envelope"]
+        out["recovery_out_of_envelope"] = {k: outside[k] for k in ("episodes", "landing_attempts", "holds", "losses")}
     return out
 
 
@@ -324,6 +375,8 @@ def run_map(
         "episodes": episodes, "seed": seed, "seeds": [seed, seed + episodes - 1], "base_scenario": base,
         "sea_states": sorted({c.sea_state for c in cells}), "speeds_mps": sorted({c.speed_mps for c in cells}),
         "turbulence": [t for t in TURBULENCE_LEVELS if any(c.turbulence == t for c in cells)],
+        **({"sensing": [m for m in (None, *SENSING_PRESETS) if any(c.sensing == m for c in cells)]}
+           if any(c.sensing is not None for c in cells) else {}),
         "cells": len(cells), "thresholds": thr.to_dict(), "policies": names, "reference_policies": list(references),
         **(settings or {}), "wall_time_s": wall,
     }  # fmt: skip

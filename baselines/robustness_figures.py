@@ -6,7 +6,12 @@ speed (columns), every cell annotated with its value. The colour scale is shared
 of a figure: rates on [0, 1] (red low, green high), the landing error on [0, max] and the
 impact energy on a logarithmic scale when its values span more than two decades (green low,
 red high). A cell where no drone landed has no mean: grey, marked "-". On the safe-touchdown
-figure a cell where a policy is less safe than the better LQR-I law is outlined in blue.
+figure a cell where a policy is less safe than the better LQR-I law is outlined in blue. With a
+sensing axis, a panel column is one turbulence level and one sensing preset.
+
+With the recovery procedure on, two more figures (:data:`RECOVERY_FIGURES`): losses per 1000
+recoveries (green low, red high, on [0, max]) and the share of episodes recovering every drone within
+the budget; they are drawn when the cells carry those figures.
 
 Built on :class:`matplotlib.figure.Figure` with the Agg canvas (:mod:`baselines.plotting`).
 """
@@ -25,7 +30,7 @@ from matplotlib.ticker import PercentFormatter
 
 from baselines.plotting import DPI, new_figure, save_figure_atomic
 
-__all__ = ["FIGURES", "FIGURE_FILES", "heatmap_figure", "save_robustness_figures"]
+__all__ = ["FIGURES", "FIGURE_FILES", "RECOVERY_FIGURES", "heatmap_figure", "save_robustness_figures"]
 
 #: (file, cell key, colour-bar label, lower is better) per figure.
 FIGURES: tuple[tuple[str, str, str, bool], ...] = (
@@ -34,8 +39,13 @@ FIGURES: tuple[tuple[str, str, str, bool], ...] = (
     ("robustness_error.png", "landing_error_m", "mean landing error [m]", True),
     ("robustness_energy.png", "impact_energy_j", "mean impact energy [J]", True),
 )
+#: The recovery procedure's figures (same fields), drawn when the cells have them.
+RECOVERY_FIGURES: tuple[tuple[str, str, str, bool], ...] = (
+    ("robustness_losses.png", "recovery_losses_per_1000", "losses per 1000 recoveries (in envelope)", True),
+    ("robustness_recovered.png", "recovery_all_recovered_share", "episodes with all recovered in budget [%]", False),
+)
 FIGURE_FILES = tuple(f[0] for f in FIGURES)
-_RATES = ("safe_touchdown_rate", "on_slot_rate")
+_RATES = ("safe_touchdown_rate", "on_slot_rate", "recovery_all_recovered_share")
 
 
 def _label(key: str, value: float) -> str:
@@ -43,6 +53,8 @@ def _label(key: str, value: float) -> str:
         return "-"
     if key in _RATES:
         return f"{100 * value:.1f}".removesuffix(".0")
+    if key == "recovery_losses_per_1000":
+        return f"{value:.0f}" if value >= 10 else f"{value:.1f}"
     return f"{value:.2f}" if key == "landing_error_m" else f"{value:.2g}"
 
 
@@ -60,15 +72,23 @@ def _norm(key: str, values: np.ndarray) -> Normalize:
 def heatmap_figure(data: dict[str, Any], key: str, label: str, lower_is_better: bool) -> Figure:
     """The heat maps of one cell metric ``key`` for every policy of ``data`` (``robustness.json``'s content)."""
     s = data["settings"]
-    seas, speeds, turbs = s["sea_states"], s["speeds_mps"], s["turbulence"]
+    seas, speeds = s["sea_states"], s["speeds_mps"]
+    # a panel column per turbulence level (and sensing preset, when the map has that axis)
+    turbs = [(t, m) for t in s["turbulence"] for m in s.get("sensing", [None])]
     policies = [p["policy"] for p in data["policies"]]
     grid = np.full((len(policies), len(turbs), len(seas), len(speeds)), np.nan)
+    names: dict[tuple[int, int, int], str] = {}
+    for p in data["policies"]:
+        for row in p["cells"]:
+            at = (turbs.index((row["turbulence"], row.get("sensing"))), seas.index(row["sea_state"]),
+                  speeds.index(row["speed_mps"]))  # fmt: skip
+            names[at] = row["cell"]
     for i, p in enumerate(data["policies"]):
         for row in p["cells"]:
-            value = row[key]
-            grid[i, turbs.index(row["turbulence"]), seas.index(row["sea_state"]), speeds.index(row["speed_mps"])] = (
-                np.nan if value is None else value
-            )
+            value = row.get(key)
+            at = (turbs.index((row["turbulence"], row.get("sensing"))), seas.index(row["sea_state"]),
+                  speeds.index(row["speed_mps"]))  # fmt: skip
+            grid[(i, *at)] = np.nan if value is None else value
     below = {(b["policy"], b["cell"]) for b in data.get("below_reference") or []} if key == _RATES[0] else set()
     cmap = colormaps["RdYlGn_r" if lower_is_better else "RdYlGn"].with_extremes(bad="0.8")
     norm = _norm(key, grid)
@@ -78,22 +98,23 @@ def heatmap_figure(data: dict[str, Any], key: str, label: str, lower_is_better: 
     axes = fig.subplots(len(policies), len(turbs), squeeze=False, sharex=True, sharey=True)
     images = []
     for i, policy in enumerate(policies):
-        for j, turb in enumerate(turbs):
+        for j, (turb, sensing) in enumerate(turbs):
             ax = axes[i, j]
             values = grid[i, j]
             images.append(ax.imshow(np.ma.masked_invalid(values), cmap=cmap, norm=norm, aspect="auto"))
-            for r, n in enumerate(seas):
-                for c, v in enumerate(speeds):
+            for r in range(len(seas)):
+                for c in range(len(speeds)):
                     value = values[r, c]
                     shade = cmap(norm(value)) if np.isfinite(value) else (0.8, 0.8, 0.8, 1.0)
                     dark = 0.299 * shade[0] + 0.587 * shade[1] + 0.114 * shade[2] < 0.5
                     ax.text(c, r, _label(key, value), ha="center", va="center", fontsize=8,
                             color="white" if dark else "black")  # fmt: skip
-                    if (policy, f"ss{n}-v{v:g}-{turb}") in below:
+                    if (policy, names.get((j, r, c))) in below:
                         ax.add_patch(Rectangle((c - 0.47, r - 0.47), 0.94, 0.94, fill=False, lw=2.5, ec="#2040ff"))
             ax.set_xticks(range(len(speeds)), [f"{v:g}" for v in speeds])
             ax.set_yticks(range(len(seas)), [str(n) for n in seas])
-            ax.set_title(f"{policy}\n{turb} turbulence", fontsize=9)
+            sensed = "" if sensing is None else f", {sensing} sensing"
+            ax.set_title(f"{policy}\n{turb} turbulence{sensed}", fontsize=9)
             if i == len(policies) - 1:
                 ax.set_xlabel("ship speed [m/s]")
             if j == 0:
@@ -114,7 +135,8 @@ def save_robustness_figures(data: dict[str, Any], directory: str | Path) -> list
     """Write the :data:`FIGURES` of ``data`` (``robustness.json``'s content) into ``directory``; their paths."""
     directory = Path(directory)
     written = []
-    for name, key, label, lower in FIGURES:
+    recovery = any("recovery_losses_per_1000" in row for p in data["policies"] for row in p["cells"])
+    for name, key, label, lower in FIGURES + (RECOVERY_FIGURES if recovery else ()):
         fig = heatmap_figure(data, key, label, lower)
         written.append(save_figure_atomic(fig, directory / name, dpi=DPI))
     return written

@@ -5,8 +5,11 @@ on a grid of sea state x ship speed x wind turbulence, on the same held-out epis
 cell; writes ``DIR/robustness.json`` and one heat-map figure per metric
 (:mod:`baselines.robustness_figures`), and prints each policy's worst cells and the cells where
 a policy is less safe than the better LQR-I law. ``--sea-states``, ``--speeds`` and
-``--turbulence`` choose a sub-grid (or another grid). ``--ray`` runs the evaluations as Ray tasks
-(:mod:`baselines.ray_backend`; the same numbers).
+``--turbulence`` choose a sub-grid (or another grid); ``--sensing`` adds the sensing axis (the drones'
+and the deck's sensing presets, ``ideal``, ``rtk``, ``gnss``; ``base``: the base scenario's own). With
+a base flying the recovery procedure, the rows carry the recovery report's figures (losses per 1000
+recoveries, all recovered within the budget...) and two more heat maps are drawn. ``--ray`` runs the
+evaluations as Ray tasks (:mod:`baselines.ray_backend`; the same numbers).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ HELP = (
 PROG = "swarm-land robustness"
 #: Files the command writes in ``--out``.
 FILES = (rb.JSON_FILE, "robustness_safe.png", "robustness_on_slot.png", "robustness_error.png",
-         "robustness_energy.png")  # fmt: skip
+         "robustness_energy.png", "robustness_losses.png", "robustness_recovered.png")  # fmt: skip
 
 
 def _list_of(parse: Callable[[str], Any], expected: str) -> Callable[[str], list[Any]]:
@@ -66,6 +69,14 @@ def _speed(text: str) -> float:
 
 def _turbulence(text: str) -> str:
     if text not in rb.TURBULENCE_LEVELS:
+        raise ValueError(text)
+    return text
+
+
+def _sensing(text: str) -> str | None:
+    if text == "base":
+        return None
+    if text not in rb.SENSING_PRESETS:
         raise ValueError(text)
     return text
 
@@ -116,6 +127,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--turbulence", type=_list_of(_turbulence, f"turbulence levels among {', '.join(rb.TURBULENCE_LEVELS)}"),
         metavar="LIST", default=list(rb.TURBULENCE),
         help="turbulence levels of the grid (default: light,moderate,severe)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--sensing", type=_list_of(_sensing, f"sensing presets among base, {', '.join(rb.SENSING_PRESETS)}"),
+        metavar="LIST", default=[None],
+        help="sensing presets of the grid (the drones' and the deck's; base: the base scenario's own; default: base)",
     )  # fmt: skip
     parser.add_argument(
         "--worst", type=bounded_int(1, 10_000), default=5, metavar="K",
@@ -193,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
     specs = list(dict.fromkeys([*(args.policy or []), *(() if args.no_reference else rb.REFERENCE_POLICIES)]))
     if not specs:
         raise UsageError(PROG, "expected at least one --policy with --no-reference, got none")
-    cells = rb.make_grid(args.sea_states, args.speeds, args.turbulence)
+    cells = rb.make_grid(args.sea_states, args.speeds, args.turbulence, args.sensing)
     try:
         rb.check_base(args.scenario)  # before any work: a base that cannot vary the axes maps nothing
     except ConfigError as exc:
@@ -251,14 +267,20 @@ def _failures(row: dict[str, Any]) -> str:
 
 
 def format_worst(rmap: rb.RobustnessMap, k: int = 5) -> str:
-    """Each policy's ``k`` least safe cells: safe rate [95 % interval], on-slot rate, error, energy, failures."""
+    """Each policy's ``k`` least safe cells: safe rate [95 % interval], on-slot rate, error, energy, failures;
+    with the recovery procedure, losses per 1000 recoveries and the share of episodes recovering every drone."""
     s = rmap.settings
-    header = ("policy", "cell", "safe [95 % CI]", "on slot", "error [m]", "energy [J]", "failures")
+    header: tuple[str, ...] = ("policy", "cell", "safe [95 % CI]", "on slot", "error [m]", "energy [J]", "failures")
     rows = [
         [p, r["cell"], _rate(r, "safe_touchdown_rate"), f"{r['on_slot_rate']:.3f}", fmt(r["landing_error_m"], ".3f"),
          fmt(r["impact_energy_j"], ".4f"), _failures(r)]
+        + ([fmt(r["recovery_losses_per_1000"], ".1f"), fmt(r["recovery_all_recovered_share"], ".3f")]
+           if "recovery_losses_per_1000" in r else [])
         for p in rmap.policies for r in rmap.worst(p, k)
     ]  # fmt: skip
+    if any(len(row) > len(header) for row in rows):
+        header = (*header, "losses /1000", "all recovered")
+        rows = [row + ["-", "-"] * (len(row) == len(header) - 2) for row in rows]
     title = (f"worst cells by safe touchdown rate ({k} per policy; {s['episodes']} episodes x "
              f"{rmap.entries[rmap.policies[0]][rmap.cells[0].name]['n_drone_episodes'] // s['episodes']} drones "
              f"per cell, seeds {s['seeds'][0]}..{s['seeds'][1]}):")  # fmt: skip

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import re
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,3 +222,70 @@ def test_rollout_records_without_recovery_give_no_report_and_with_it_the_hand_co
     )
     report = recovery_report(outcomes)  # type: ignore[arg-type]
     assert report == recovery_summary(syn, clearance="lull", information="deck history")
+
+
+# ------------------------------------------------------------ the robustness map's recovery columns and sensing axis
+def test_cells_take_a_sensing_axis_with_the_sensing_presets() -> None:
+    from baselines.robustness import Cell, make_grid
+    from swarm_env.errors import ConfigError
+    from swarm_env.physics.sensors import deck_sensing_preset, sensor_preset
+
+    assert Cell(4, 2.0, "moderate").name == "ss4-v2-moderate"  # no sensing: the base's own, v0.2's name
+    assert Cell(4, 2.0, "moderate", "gnss").name == "ss4-v2-moderate-gnss"
+    grid = make_grid((4,), (1.0,), ("light",), (None, "ideal", "gnss"))
+    assert [c.name for c in grid] == ["ss4-v1-light", "ss4-v1-light-ideal", "ss4-v1-light-gnss"]
+    config = grid[2].scenario()
+    assert config.sensors == sensor_preset("gnss", control_period=config.control_period)
+    assert config.deck_sensing == deck_sensing_preset("gnss", control_period=config.control_period)
+    assert grid[0].scenario().sensors == sensor_preset("rtk", control_period=config.control_period)
+    with pytest.raises(ConfigError, match="sensing: expected one of ideal, rtk, gnss, got 'perfect'"):
+        Cell(4, 1.0, "light", "perfect")
+    with pytest.raises(ConfigError, match="sensing: expected at least one value"):
+        make_grid(sensing=())
+
+
+def test_cell_rows_carry_the_recovery_figures() -> None:
+    from baselines.robustness import Cell, cell_entry
+
+    result = _entry([Verdict.SAFE] * 3, [0, 0, 0], physical=True)
+    summary = {**result.summary, "seed": 0, "distinct_episodes": 1}
+    plain = cell_entry(Cell(4, 1.0, "light"), summary)
+    assert not any(key.startswith("recovery_") for key in plain) and "sensing" not in plain
+    row = cell_entry(Cell(4, 1.0, "light", "gnss"), {**summary, "recovery": recovery_summary(_records())})
+    assert row["sensing"] == "gnss"
+    assert row["recovery_safe_rate"] == pytest.approx(9 / 11)
+    assert row["recovery_losses_per_1000"] == pytest.approx(1000 / 12)
+    assert row["recovery_losses_per_1000_by_kind"]["tipped"] == pytest.approx(1000 / 12)
+    assert row["recovery_all_recovered_share"] == pytest.approx(2 / 3)
+    assert (row["recovery_makespan_p50_s"], row["recovery_clearance_to_touchdown_p50_s"]) == (48.5, 6.0)
+    assert row["recovery_waveoffs_per_recovery"] == 0.25 and row["recovery_episodes"] == 3
+    assert row["recovery_envelope"] == {"go": 3, "hold": 0, "no_fly": 1}
+    assert row["recovery_out_of_envelope"] == {"episodes": 1, "landing_attempts": 0, "holds": 3, "losses": 1}
+
+
+def test_robustness_figures_draw_the_sensing_panels_and_the_recovery_maps(tmp_path: Path) -> None:
+    from baselines.robustness_figures import FIGURE_FILES, RECOVERY_FIGURES, save_robustness_figures
+
+    cells = []
+    for sensing in (None, "gnss"):
+        for losses in (0.0, 25.0):
+            cells.append({
+                "cell": f"ss4-v{int(losses)}-light" + ("" if sensing is None else f"-{sensing}"), "sea_state": 4,
+                "speed_mps": losses, "turbulence": "light", "safe_touchdown_rate": 0.9, "on_slot_rate": 0.8,
+                "landing_error_m": 0.2, "impact_energy_j": 0.1, "recovery_losses_per_1000": losses,
+                "recovery_all_recovered_share": 0.95, **({} if sensing is None else {"sensing": sensing}),
+            })  # fmt: skip
+    data = {
+        "settings": {"sea_states": [4], "speeds_mps": [0.0, 25.0], "turbulence": ["light"], "sensing": [None, "gnss"],
+                     "episodes": 2, "seeds": [0, 1], "base_scenario": "sea_state_4"},
+        "policies": [{"policy": "lqri-paper", "cells": cells}],
+        "below_reference": [],
+    }  # fmt: skip
+    written = save_robustness_figures(data, tmp_path)
+    assert [p.name for p in written] == [*FIGURE_FILES, *(f[0] for f in RECOVERY_FIGURES)]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
+    for row in cells:
+        row.pop("recovery_losses_per_1000")
+        row.pop("recovery_all_recovered_share")
+    (tmp_path / "plain").mkdir()
+    assert [p.name for p in save_robustness_figures(data, tmp_path / "plain")] == list(FIGURE_FILES)

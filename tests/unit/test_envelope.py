@@ -256,8 +256,9 @@ def test_deck_motion_over_the_window_is_the_sampled_rms_of_the_true_deck_at_the_
         ship_deck_pose_into(0.0, sim.world.ship_cor0[w], np.zeros(3), cor_deck, m, pose)
         z[i] = deck_points(pose, sc.formation.slots)[:, 2]
     vz = np.gradient(z, tau, axis=0)
-    worst = max(math.sqrt(np.trapezoid(vz[:, j] ** 2, tau) / window) for j in range(z.shape[1]))
-    assert got.heave_velocity_rms_mps[w] == pytest.approx(worst, rel=0.01)
+    each = [math.sqrt(np.trapezoid(vz[:, j] ** 2, tau) / window) for j in range(z.shape[1])]
+    np.testing.assert_allclose(got.slot_heave_velocity_rms_mps[w], each, rtol=0.01)
+    assert got.heave_velocity_rms_mps[w] == got.slot_heave_velocity_rms_mps[w].max()
 
 
 def test_classify_one_world_equals_its_row_of_the_batch() -> None:

@@ -12,6 +12,12 @@ The thrust scales are derived from the quadcopter (:meth:`ActionConfig.scales`):
 the hover thrust for the residual (1.962 N for Table I's 0.8 kg), twice the hover thrust for
 the direct mode's full thrust, so that they follow ``QuadParams.mass``. In both residual modes
 a zero action gives the LQR-I baseline exactly.
+
+With the scenario's recovery procedure on, an action has a fifth component (:data:`WAVEOFF_INDEX`):
+a value > 0 asks the recovery manager to wave the drone off at its next decision (0.1 s), which it
+does if the drone is descending above the commit height (:meth:`SwarmSimulator.request_waveoff
+<swarm_env.swarm.simulator.SwarmSimulator.request_waveoff>`); <= 0 asks nothing. The first four
+components mean what they mean without recovery, in every phase.
 """
 
 from __future__ import annotations
@@ -28,10 +34,23 @@ from swarm_env.errors import ConfigError
 from swarm_env.physics.params import QuadParams
 from swarm_env.physics.quadrotor import N_CONTROLS
 
-__all__ = ["ACTION_MODES", "N_ACTIONS", "ActionConfig", "ActionMode", "ActionScales", "to_simulator_inputs"]
+__all__ = [
+    "ACTION_MODES", "N_ACTIONS", "N_RECOVERY_ACTIONS", "WAVEOFF_INDEX", "ActionConfig", "ActionMode", "ActionScales",
+    "split_waveoff", "to_simulator_inputs",
+]  # fmt: skip
 
 #: Components of an action: one per simulator input channel.
 N_ACTIONS = N_CONTROLS
+#: Components of an action with the recovery procedure on: the four, then the wave-off request.
+N_RECOVERY_ACTIONS = N_ACTIONS + 1
+#: The wave-off request's index in a recovery action.
+WAVEOFF_INDEX = N_ACTIONS
+
+
+def split_waveoff(action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A recovery action (..., 5) as its four control components (..., 4) and the wave-off requests (...) bool."""
+    a = np.asarray(action)
+    return a[..., :N_ACTIONS], a[..., WAVEOFF_INDEX] > 0.0
 
 
 class ActionMode(enum.StrEnum):

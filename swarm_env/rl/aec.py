@@ -22,8 +22,8 @@ from swarm_env.rl.actions import N_ACTIONS
 __all__ = ["CheckedParallelToAEC", "aec_env", "check_action"]
 
 
-def check_action(agent: str, action: Any) -> np.ndarray:
-    """``action`` as a (4,) float32 array, if it is four finite numbers.
+def check_action(agent: str, action: Any, n_actions: int = N_ACTIONS) -> np.ndarray:
+    """``action`` as a (n_actions,) float32 array, if it is that many finite numbers (4; 5 with recovery on).
 
     Raises:
         ValueError: naming the agent, for anything else (strings, wrong shapes, NaN, inf).
@@ -31,12 +31,12 @@ def check_action(agent: str, action: Any) -> np.ndarray:
     try:
         raw = np.asarray(action)
     except (TypeError, ValueError) as exc:  # pragma: no cover - ragged nested sequences
-        raise ValueError(f"action for {agent}: expected {N_ACTIONS} numbers, got {action!r}") from exc
+        raise ValueError(f"action for {agent}: expected {n_actions} numbers, got {action!r}") from exc
     if raw.dtype.kind not in "biuf":
-        raise ValueError(f"action for {agent}: expected {N_ACTIONS} numbers, got {action!r}")
+        raise ValueError(f"action for {agent}: expected {n_actions} numbers, got {action!r}")
     arr = raw.astype(np.float32)
-    if arr.shape != (N_ACTIONS,):
-        raise ValueError(f"action for {agent}: expected shape ({N_ACTIONS},), got {arr.shape}")
+    if arr.shape != (n_actions,):
+        raise ValueError(f"action for {agent}: expected shape ({n_actions},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"action for {agent}: expected finite values, got {raw.tolist()}")
     return arr
@@ -52,7 +52,7 @@ class CheckedParallelToAEC(parallel_to_aec_wrapper):
             if action is not None:
                 raise ValueError(f"action for {agent}: expected None, as {agent} has ended, got {action!r}")
         else:
-            action = check_action(agent, action)
+            action = check_action(agent, action, self.env.action_space(agent).shape[0])
         super().step(action)
 
 

@@ -13,10 +13,10 @@ from pettingzoo import ParallelEnv
 
 from swarm_env import validation as v
 from swarm_env.rl import spaces
-from swarm_env.rl.actions import N_ACTIONS, ActionConfig
+from swarm_env.rl.actions import ActionConfig, split_waveoff
 from swarm_env.rl.aec import aec_env, check_action
 from swarm_env.rl.global_state import global_state
-from swarm_env.rl.observations import OBS_FEATURES
+from swarm_env.rl.observations import OBS_DIM, OBS_FEATURES, RECOVERY_FEATURES, RecoveryObserver, recovery_enabled
 from swarm_env.rl.rewards import REWARD_TERMS, RewardConfig
 from swarm_env.rl.task import LandingTask, TaskConfig
 from swarm_env.swarm.outcomes import DroneOutcome, Status
@@ -28,10 +28,10 @@ __all__ = ["SwarmLandingEnv", "env", "parallel_env", "raw_env"]
 _STATUS_NAMES = {int(s): s.label for s in Status}
 
 
-def _observation_table() -> str:
+def _observation_table(features: tuple[tuple[str, float, str], ...] = OBS_FEATURES, first: int = 0) -> str:
     rows = [
         f"    | {i:>2} | {name:<16} | {scale:>6g} | {meaning} |"
-        for i, (name, scale, meaning) in enumerate(OBS_FEATURES)
+        for i, (name, scale, meaning) in enumerate(features, start=first)
     ]
     return "\n".join(rows)
 
@@ -70,6 +70,13 @@ class SwarmLandingEnv(ParallelEnv):
           a[1:] * (0.05, 0.05, 0.02) N m, no LQR-I.
 
         In both residual modes a zero action reproduces the LQR-I baseline exactly.
+        With the scenario's recovery procedure on (``RecoveryConfig.enabled``; off in ``paper`` and
+        ``rough_sea``) the action is ``Box(-1, 1, (5,), float32)``: the four components above, then a
+        wave-off request, > 0 to ask the recovery manager to wave the drone off at its next decision
+        (it does so if the drone is descending above the commit height;
+        ``SwarmSimulator.request_waveoff``), <= 0 for none. Agents act in every phase of the
+        recovery (approach, holding, cleared, descending, waved off): the residual or set-point acts
+        on the LQR-I that flies the procedure's reference.
         ``baseline="paper"`` (eq. 13, absolute-state feedback) or ``"tracking"`` picks the law.
         Under the physical touchdown model (``sea_state_4``, ``sea_state_6``; ``TouchdownConfig``)
         a drone whose foot has touched the deck stays an agent until its outcome is decided (up
@@ -93,12 +100,24 @@ class SwarmLandingEnv(ParallelEnv):
         |---|---|---|---|
     {table}
 
+        With the recovery procedure on, the observation is ``Box(-10, 10, (58,), float32)``: the 37
+        features above, then the recovery's (the deck forecast from the predictor the manager clears
+        drones with, or under ``clearance = "schedule"`` a history predictor of the env's own on the
+        sensed deck; refreshed every decision period, 0.1 s; ``swarm_env.rl.observations.RecoveryObserver``):
+
+        | index | name | scale | quantity |
+        |---|---|---|---|
+    {recovery_table}
+
         ``state()`` is the global state, the truth: all drones' twelve true states (eq. 5 order,
         scaled as indices 0-8 above and positions / 50 m), each drone's status (0 flying,
         1 landed, 2 failed), the true deck pose (16 values, ``DECK_POSE_NAMES``) and the time /
         max_time; ``state_space`` is its Box. ``infos[agent]`` also carries, for analysis, the
         true air velocity at the drone (``"wind_mps"``, world axes, when the scenario has wind)
-        and its four rotor thrusts (``"rotor_thrusts_n"``, when it models rotors).
+        and its four rotor thrusts (``"rotor_thrusts_n"``, when it models rotors); with the recovery
+        procedure on, ``"phase"``, the drone's phase label (``"approach"``, ``"holding"``,
+        ``"cleared"``, ``"descending"``, ``"waved_off"``, ``"landed"``, ``"failed"``), at reset and
+        every step.
 
         ## Rewards
         Per drone and per step while it flies, the sum of the weighted terms of
@@ -137,7 +156,9 @@ class SwarmLandingEnv(ParallelEnv):
         ## Version History
         * v0: initial release. In swarm-landing 0.2 the realism presets came, the observations
           became the drones' sensed quantities (identical to v0.1's when nothing is sensed),
-          and ``state()``'s deck pose gained the heading's cosine and sine (16 values).
+          and ``state()``'s deck pose gained the heading's cosine and sine (16 values). In 0.3,
+          scenarios with the recovery procedure on add its 21 observation features, the wave-off
+          request and ``infos[agent]["phase"]`` (``paper``, ``rough_sea``: unchanged).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -177,11 +198,14 @@ class SwarmLandingEnv(ParallelEnv):
         self.possible_agents = list(self._task.sim.agents)
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self._obs_space = spaces.observation_space()
-        self._act_space = spaces.action_space()
+        self.recovery = recovery_enabled(self.scenario)
+        self._observer = RecoveryObserver(self._task.sim) if self.recovery else None
+        self._obs_space = spaces.observation_space(self.recovery)
+        self._act_space = spaces.action_space(self.recovery)
+        self._n_actions = int(self._act_space.shape[0])
         n = len(self.possible_agents)
         self.state_space = spaces.state_space(n)
-        self._actions = np.zeros((1, n, N_ACTIONS), dtype=np.float32)
+        self._actions = np.zeros((1, n, self._n_actions), dtype=np.float32)
         self._cycles = 0
         self._base_seed: int | None = None  # the run's seed, set by the first reset
         self._episode = 0
@@ -224,9 +248,18 @@ class SwarmLandingEnv(ParallelEnv):
         self.agents = self.possible_agents[:]
         self._cycles = 0
         self._started = True
-        observations = {a: obs[0, i] for i, a in enumerate(self.agents)}
         infos: dict[str, dict] = {a: {"status": "flying"} for a in self.agents}
+        if self._observer is not None:
+            self._observer.reset(self._task.sim, np.array([0]))
+            obs = self._with_recovery(self._observer, obs)
+            for a, phase in zip(self.agents, self._observer.phase_labels(self._task.sim, 0), strict=True):
+                infos[a]["phase"] = phase
+        observations = {a: obs[0, i] for i, a in enumerate(self.agents)}
         return observations, infos
+
+    def _with_recovery(self, observer: RecoveryObserver, obs: np.ndarray) -> np.ndarray:
+        """(1, N, 37) observations with the recovery features appended: (1, N, 58)."""
+        return np.concatenate([obs, observer.features(self._task.sim)[:1]], axis=-1)
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         """Advance every live drone by one control step (0.01 s)."""
@@ -237,8 +270,18 @@ class SwarmLandingEnv(ParallelEnv):
         self._actions[0] = self._parse_actions(actions)
         task = self._task
         truncate = self._cycles + 1 >= self.max_cycles
-        obs, reward, terms, _ = task.step(self._actions, truncating=np.array([truncate]))
+        control = self._actions
+        if self._observer is not None:
+            control, waveoff = split_waveoff(self._actions)
+            if waveoff.any():
+                task.sim.request_waveoff(waveoff)
+        obs, reward, terms, _ = task.step(control, truncating=np.array([truncate]))
         self._cycles += 1
+        phases = None
+        if self._observer is not None:
+            self._observer.after_step(task.sim)
+            obs = self._with_recovery(self._observer, obs)
+            phases = self._observer.phase_labels(task.sim, 0)
         status = task.sim.status[0]
         live = self.agents
         outcomes: list[DroneOutcome] | None = None  # built once, when a drone ends
@@ -270,6 +313,8 @@ class SwarmLandingEnv(ParallelEnv):
                 info["wind_mps"] = wind[i]
             if thrusts is not None:
                 info["rotor_thrusts_n"] = thrusts[i]
+            if phases is not None:
+                info["phase"] = phases[i]
             infos[a] = info
         self.agents = [a for a in live if not (terminations[a] or truncations[a])]
         if self.render_mode == "human":
@@ -286,16 +331,17 @@ class SwarmLandingEnv(ParallelEnv):
         if missing:
             raise ValueError(f"actions: missing action for live agent(s) {missing}")
         live = self.agents
-        out = np.zeros((len(self.possible_agents), N_ACTIONS), dtype=np.float32)
+        n_actions = self._n_actions
+        out = np.zeros((len(self.possible_agents), n_actions), dtype=np.float32)
         try:
             raw = np.asarray([actions[a] for a in live])
         except (TypeError, ValueError):
             raw = None
-        ok = raw is not None and raw.dtype.kind in "biuf" and raw.shape == (len(live), N_ACTIONS)
+        ok = raw is not None and raw.dtype.kind in "biuf" and raw.shape == (len(live), n_actions)
         stacked = raw.astype(np.float32) if ok and raw is not None else None
         if stacked is None or not np.all(np.isfinite(stacked)):
             for a in live:  # find the culprit, for a message naming it (the AEC env's rule)
-                check_action(a, actions[a])
+                check_action(a, actions[a], n_actions)
         # actions for drones that already ended are ignored
         out[[self._index[a] for a in live]] = stacked
         return out
@@ -357,4 +403,8 @@ def env(**kwargs: Any) -> Any:
     return aec_env(parallel_env(**kwargs))
 
 
-SwarmLandingEnv.__doc__ = (SwarmLandingEnv.__doc__ or "").replace("{table}", _observation_table())
+SwarmLandingEnv.__doc__ = (
+    (SwarmLandingEnv.__doc__ or "")
+    .replace("{table}", _observation_table())
+    .replace("{recovery_table}", _observation_table(RECOVERY_FEATURES, OBS_DIM))
+)

@@ -4,11 +4,18 @@ One compiled pass fills ``(n_worlds, n_drones, OBS_DIM)`` float32 for every dron
 world; the PettingZoo env shows one world's rows as a dict, the vector env all rows.
 Every feature is clipped to [-10, 10] (so +-inf becomes +-10) and NaN becomes 0, so an
 observation is always finite.
+
+With the scenario's recovery procedure on, the envs append :data:`RECOVERY_FEATURES` after
+:data:`OBS_FEATURES` (:class:`RecoveryObserver`: the phase, the deck forecast at the slot, the
+quiescence index, the envelope verdict); with it off (``paper``, ``rough_sea``) the observation is
+the :data:`OBS_DIM` features alone. Appended, not interleaved: the first :data:`OBS_DIM` values mean
+the same with recovery on or off.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -18,7 +25,10 @@ from swarm_env.physics.deck import deck_point, surface_below
 from swarm_env.physics.quadrotor import body_to_inertial, load_state
 from swarm_env.swarm.step_parts import formation_reference
 
-__all__ = ["OBS_DIM", "OBS_FEATURES", "OBS_LIMIT", "observe_into"]
+__all__ = [
+    "OBS_DIM", "OBS_FEATURES", "OBS_LIMIT", "PHASE_LABELS", "RECOVERY_FEATURES", "RECOVERY_HORIZONS_S",
+    "RECOVERY_OBS_DIM", "RecoveryObserver", "observe_into", "recovery_enabled",
+]  # fmt: skip
 
 #: (name, scale, meaning) of each observation index; the value is ``quantity / scale``.
 OBS_FEATURES: tuple[tuple[str, float, str], ...] = (
@@ -193,3 +203,109 @@ observe_into, observe_into_parallel = compile_twice(observe_into)
 def observation_scales() -> np.ndarray:
     """``1 / scale`` of each feature, (OBS_DIM,)."""
     return _SCALES.copy()
+
+
+# --------------------------------------------------------------- the recovery procedure's features
+#: Horizons of the deck forecast in the recovery observations, s (a descent from the hold takes ~8 s).
+RECOVERY_HORIZONS_S = (1.0, 3.0, 5.0)
+#: The recovery procedure's phases, in code order (:class:`~swarm_env.swarm.outcomes.Phase`).
+PHASE_LABELS = ("approach", "holding", "cleared", "descending", "waved_off", "landed", "failed")
+_FORECAST = (("heave", 2.0, "m"), ("heave_rate", 2.0, "m/s"), ("roll", 0.1, "rad"), ("pitch", 0.1, "rad"))
+
+#: (name, scale, meaning) of the features appended after :data:`OBS_FEATURES` when the scenario's
+#: recovery procedure is on: the drone's phase (one-hot), the deck forecast at its slot over
+#: :data:`RECOVERY_HORIZONS_S`, the quiescence index over a descent, and the episode's envelope verdict.
+RECOVERY_FEATURES: tuple[tuple[str, float, str], ...] = (
+    *((f"phase_{label}", 1.0, f"1 in the phase {label!r} of the recovery, else 0") for label in PHASE_LABELS),
+    *(
+        (f"fc_{name}_{h:g}s", scale, f"predicted deck {name.replace('_', ' ')} at the slot in {h:g} s, {unit}")
+        for h in RECOVERY_HORIZONS_S
+        for name, scale, unit in _FORECAST
+    ),
+    ("quiescence", 1.0, "predicted quiescence index at the slot over a descent (<= 1: within the deck limits)"),
+    ("envelope_go", 1.0, "1 when the episode is inside the operating envelope (GO), else 0"),
+)
+RECOVERY_OBS_DIM = len(RECOVERY_FEATURES)
+_N_PHASES = len(PHASE_LABELS)
+_RECOVERY_SCALES = np.array([1.0 / f[1] for f in RECOVERY_FEATURES], dtype=np.float64)
+
+
+def recovery_enabled(scenario: Any) -> bool:
+    """Whether a scenario has its recovery procedure on (``[recovery] enabled``)."""
+    return bool(getattr(getattr(scenario, "recovery", None), "enabled", False))
+
+
+class RecoveryObserver:
+    """The recovery features (:data:`RECOVERY_FEATURES`) of every drone of a simulator with recovery on.
+
+    The forecast and the quiescence index come from the deck predictor the recovery manager clears
+    drones with (``clearance = "lull"``: the sensed deck history; ``"oracle"``: the true future deck,
+    and the observations then carry the oracle's information too); under ``"schedule"`` the observer
+    runs its own :class:`~swarm_env.swarm.deck_prediction.HistoryPredictor` on the sensed deck, so a
+    drone is told nothing it could not know. Both are refreshed every decision period
+    (``RecoveryConfig.decision_period_s``, 0.1 s), as the manager decides, not every control step;
+    the phase and the envelope verdict are read every step.
+
+    Args:
+        sim: a :class:`~swarm_env.swarm.simulator.SwarmSimulator` whose scenario has recovery on.
+    """
+
+    def __init__(self, sim: Any) -> None:
+        manager = sim.recovery
+        if manager is None:
+            raise ValueError("RecoveryObserver: expected a simulator with recovery enabled, got recovery off")
+        cfg = sim.scenario.recovery
+        self.own_predictor = manager.predictor is None
+        if self.own_predictor:
+            from swarm_env.swarm.deck_prediction import make_predictor
+
+            self.predictor = make_predictor("history", sim, cfg.decision_period_s)
+        else:
+            self.predictor = manager.predictor
+        self.every = int(manager.every)
+        self.slots = np.ascontiguousarray(sim.slots[:, :2], dtype=np.float64)
+        limit = float(getattr(self.predictor, "max_horizon_s", 12.0))
+        self.horizons = np.array([h for h in RECOVERY_HORIZONS_S if h <= limit] or [limit])
+        self.window_s = min(float(getattr(cfg, "descent_time_s", 8.0)), limit)
+        w, n = sim.n_worlds, sim.n_drones
+        self.deck = np.zeros((w, n, RECOVERY_OBS_DIM - _N_PHASES - 1))  # forecast and quiescence, scaled
+
+    def reset(self, sim: Any, worlds: np.ndarray) -> None:
+        """After ``sim.reset`` of ``worlds`` (indices): start the own predictor over, refresh the forecast."""
+        if self.own_predictor:
+            self.predictor.reset(sim, worlds)
+        self._refresh(worlds)
+
+    def after_step(self, sim: Any) -> None:
+        """After each control step: at the decision period, feed the own predictor and refresh the forecast."""
+        due = sim.step_count % self.every == 0
+        if not due.any():
+            return
+        if self.own_predictor:
+            self.predictor.observe(sim)
+        self._refresh(np.flatnonzero(due))
+
+    def _refresh(self, worlds: np.ndarray) -> None:
+        fc = np.asarray(self.predictor.forecast(self.slots, self.horizons))  # (W, N, H, 4)
+        q = np.asarray(self.predictor.quiescence(self.slots, self.window_s))  # (W, N)
+        w, n = fc.shape[:2]
+        deck = np.concatenate([fc.reshape(w, n, -1), q[..., None]], axis=-1)
+        self.deck[worlds] = deck[worlds]
+
+    def features(self, sim: Any) -> np.ndarray:
+        """(W, N, RECOVERY_OBS_DIM) float32: scaled as :data:`RECOVERY_FEATURES`, clipped to
+        [-OBS_LIMIT, OBS_LIMIT], NaN as 0 (as the other features)."""
+        w, n = self.deck.shape[:2]
+        out = np.zeros((w, n, RECOVERY_OBS_DIM))
+        phase = np.clip(np.asarray(sim.phase, dtype=np.int64), 0, _N_PHASES - 1)
+        np.put_along_axis(out[..., :_N_PHASES], phase[..., None], 1.0, axis=-1)
+        k = _N_PHASES + self.deck.shape[-1]
+        out[..., _N_PHASES:k] = self.deck
+        out[..., k] = (np.asarray(sim.envelope) == 0)[:, None]
+        out *= _RECOVERY_SCALES
+        np.nan_to_num(out, copy=False, nan=0.0, posinf=OBS_LIMIT, neginf=-OBS_LIMIT)
+        return np.clip(out, -OBS_LIMIT, OBS_LIMIT).astype(np.float32)
+
+    def phase_labels(self, sim: Any, world: int) -> list[str]:
+        """Each drone's phase label in ``world`` (``infos[agent]["phase"]``)."""
+        return [PHASE_LABELS[int(p)] for p in np.asarray(sim.phase[world]).tolist()]

@@ -11,8 +11,8 @@ import numpy as np
 
 from swarm_env.physics.deck import DECK_POSE_NAMES, N_POSE
 from swarm_env.physics.quadrotor import N_STATES
-from swarm_env.rl.actions import N_ACTIONS
-from swarm_env.rl.observations import OBS_DIM, OBS_LIMIT
+from swarm_env.rl.actions import N_ACTIONS, N_RECOVERY_ACTIONS
+from swarm_env.rl.observations import OBS_DIM, OBS_LIMIT, RECOVERY_OBS_DIM
 
 __all__ = ["DECK_STATE_SCALES", "action_space", "deck_state_scales", "observation_space", "state_dim", "state_space"]
 
@@ -24,14 +24,17 @@ DECK_STATE_SCALES = {
 }  # fmt: skip
 
 
-def observation_space() -> gymnasium.spaces.Box:
-    """``Box(-10, 10, (37,), float32)``: one drone's observation (``swarm_env.rl.observations``)."""
-    return gymnasium.spaces.Box(-OBS_LIMIT, OBS_LIMIT, (OBS_DIM,), np.float32)
+def observation_space(recovery: bool = False) -> gymnasium.spaces.Box:
+    """``Box(-10, 10, (37,), float32)``: one drone's observation (``swarm_env.rl.observations``); with
+    ``recovery`` (the scenario's recovery procedure on) the recovery features follow: ``(58,)``."""
+    n = OBS_DIM + (RECOVERY_OBS_DIM if recovery else 0)
+    return gymnasium.spaces.Box(-OBS_LIMIT, OBS_LIMIT, (n,), np.float32)
 
 
-def action_space() -> gymnasium.spaces.Box:
-    """``Box(-1, 1, (4,), float32)``: one drone's normalised action (``swarm_env.rl.actions``)."""
-    return gymnasium.spaces.Box(-1.0, 1.0, (N_ACTIONS,), np.float32)
+def action_space(recovery: bool = False) -> gymnasium.spaces.Box:
+    """``Box(-1, 1, (4,), float32)``: one drone's normalised action (``swarm_env.rl.actions``); with
+    ``recovery``, a fifth component requests a wave-off when > 0: ``(5,)``."""
+    return gymnasium.spaces.Box(-1.0, 1.0, (N_RECOVERY_ACTIONS if recovery else N_ACTIONS,), np.float32)
 
 
 def state_dim(n_drones: int) -> int:

@@ -18,6 +18,12 @@ Seeding (:mod:`swarm_env.swarm.seeding`): ``seed(k)`` makes the next ``reset()``
 ``w`` with episode ``w`` of the run, seed ``k + w``; each later automatic reset takes the next
 unused episode, seeds ``k + n_worlds, k + n_worlds + 1, ...`` in world order, so a run is
 reproducible from its seed, and :attr:`SwarmVecEnv.next_seed` is where a resumed run continues.
+
+Recovery. With the scenario's recovery procedure on, observations and actions are the PettingZoo
+env's (:class:`~swarm_env.rl.env.SwarmLandingEnv`): 58 features (the 37, then the phase one-hot, the
+deck forecast at the slot, the quiescence index and the envelope verdict), 5 action components (the
+fifth > 0 requests a wave-off, at the first of the ``action_repeat`` steps), and every slot's
+``infos[slot]["phase"]``; with it off, the 37 features and 4 components, unchanged.
 """
 
 from __future__ import annotations
@@ -32,8 +38,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from swarm_env import validation as v
 from swarm_env.errors import ConfigError
 from swarm_env.rl import spaces
-from swarm_env.rl.actions import N_ACTIONS, ActionConfig
-from swarm_env.rl.observations import OBS_DIM
+from swarm_env.rl.actions import ActionConfig, split_waveoff
+from swarm_env.rl.observations import PHASE_LABELS, RecoveryObserver, recovery_enabled
 from swarm_env.rl.rewards import RewardConfig
 from swarm_env.rl.task import LandingTask, TaskConfig
 from swarm_env.swarm.outcomes import Status, outcome_records
@@ -115,11 +121,15 @@ class SwarmVecEnv(VecEnv):
         self.n_worlds, self.n_drones = self.task.n_worlds, self.task.n_drones
         self.max_steps = self.task.scenario.max_steps if max_steps is None else int(max_steps)
         self.action_repeat = task.action_repeat
-        super().__init__(self.n_worlds * self.n_drones, spaces.observation_space(), spaces.action_space())
+        self.recovery = recovery_enabled(self.task.scenario)
+        self._observer = RecoveryObserver(self.task.sim) if self.recovery else None
+        obs_space, act_space = spaces.observation_space(self.recovery), spaces.action_space(self.recovery)
+        self._obs_dim, self._n_actions = int(obs_space.shape[0]), int(act_space.shape[0])
+        super().__init__(self.n_worlds * self.n_drones, obs_space, act_space)
         self._base_seed = 0 if first_seed is None else first_seed
         self._episodes_started = 0
         self._seeded = first_seed is not None
-        self._actions = np.zeros((self.n_worlds, self.n_drones, N_ACTIONS), dtype=np.float32)
+        self._actions = np.zeros((self.n_worlds, self.n_drones, self._n_actions), dtype=np.float32)
         self._ended = np.zeros((self.n_worlds, self.n_drones), dtype=bool)
         self._obs: np.ndarray | None = None
 
@@ -152,26 +162,36 @@ class SwarmVecEnv(VecEnv):
         return seeds
 
     # --------------------------------------------------------------------- core
+    def _with_recovery(self, obs: np.ndarray, worlds: np.ndarray | None = None) -> np.ndarray:
+        """(W', N, 37) observations with the recovery features of the worlds appended (unchanged without recovery)."""
+        if self._observer is None:
+            return obs
+        features = self._observer.features(self.task.sim)
+        return np.concatenate([obs, features if worlds is None else features[worlds]], axis=-1)
+
     def reset(self) -> VecEnvObs:
-        """Reset every world; returns observations (num_envs, 37) float32."""
+        """Reset every world; returns observations (num_envs, 37) float32 ((num_envs, 58) with recovery on)."""
         if not self._seeded:
             self.seed(None)
         obs = self.task.reset(seeds=self._take_seeds(self.n_worlds))
+        if self._observer is not None:
+            self._observer.reset(self.task.sim, np.arange(self.n_worlds))
+            obs = self._with_recovery(obs)
         self._ended[:] = False
         self._reset_seeds()
         self._reset_options()
         self._obs = obs
-        return obs.reshape(self.num_envs, OBS_DIM).copy()
+        return obs.reshape(self.num_envs, self._obs_dim).copy()
 
     def step_async(self, actions: np.ndarray) -> None:
-        """Store the actions (num_envs, 4) of the next step."""
+        """Store the actions (num_envs, 4) of the next step ((num_envs, 5) with recovery on)."""
         a = np.asarray(actions, dtype=np.float32)
-        if a.shape != (self.num_envs, N_ACTIONS):
-            raise ValueError(f"actions: expected shape ({self.num_envs}, {N_ACTIONS}), got {a.shape}")
+        if a.shape != (self.num_envs, self._n_actions):
+            raise ValueError(f"actions: expected shape ({self.num_envs}, {self._n_actions}), got {a.shape}")
         if not np.all(np.isfinite(a)):
             bad = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
             raise ValueError(f"actions: expected finite values, got {a[bad].tolist()} for slot {bad}")
-        self._actions[...] = a.reshape(self.n_worlds, self.n_drones, N_ACTIONS)
+        self._actions[...] = a.reshape(self.n_worlds, self.n_drones, self._n_actions)
 
     def step_wait(self) -> VecEnvStepReturn:
         """Advance every world by ``action_repeat`` control steps."""
@@ -181,11 +201,19 @@ class SwarmVecEnv(VecEnv):
         idle = self._ended.copy()  # drones that had ended before this step
         total = np.zeros((self.n_worlds, self.n_drones), dtype=np.float32)
         truncated_world = np.zeros(self.n_worlds, dtype=bool)
+        control = self._actions
+        if self._observer is not None:
+            control, waveoff = split_waveoff(self._actions)
+            waveoff &= ~idle
+            if waveoff.any():
+                sim.request_waveoff(waveoff)
         for k in range(self.action_repeat):
             live = ~truncated_world & ~np.all(self._ended, axis=1)
             last = live & (sim.step_count + 1 >= self.max_steps)
             final = k == self.action_repeat - 1
-            obs, reward, _, _ = task.step(self._actions, active=live, truncating=last, observe=final)
+            obs, reward, _, _ = task.step(control, active=live, truncating=last, observe=final)
+            if self._observer is not None:
+                self._observer.after_step(sim)
             total += reward
             self._ended |= sim.status != FLYING
             truncated_world |= last
@@ -194,9 +222,13 @@ class SwarmVecEnv(VecEnv):
         done = terminated | truncated
         self._ended |= truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        flat_obs = obs.reshape(self.num_envs, OBS_DIM)
+        flat_obs = self._with_recovery(obs).reshape(self.num_envs, self._obs_dim)
         for slot in np.flatnonzero(idle.reshape(-1)):
             infos[slot]["idle"] = True
+        if self._observer is not None:  # the phase each slot ended this step in (before any reset below)
+            phases = np.array(PHASE_LABELS, dtype=object)[np.asarray(sim.phase, dtype=np.int64).reshape(-1)]
+            for info, phase in zip(infos, phases.tolist(), strict=True):
+                info["phase"] = phase
         done_slots = np.flatnonzero(done.reshape(-1))
         if done_slots.size:
             names = outcome_records(sim.status, sim.failure, sim.touchdown, truncated_world).failure_names().reshape(-1)
@@ -212,9 +244,12 @@ class SwarmVecEnv(VecEnv):
         worlds_done = np.flatnonzero(np.all(self._ended, axis=1))
         if worlds_done.size:
             fresh = task.reset(seeds=self._take_seeds(worlds_done.size), worlds=worlds_done)
+            if self._observer is not None:
+                self._observer.reset(sim, worlds_done)
+                fresh = self._with_recovery(fresh, worlds_done)
             self._ended[worlds_done] = False
             rows = (worlds_done[:, None] * self.n_drones + np.arange(self.n_drones)).reshape(-1)
-            out[rows] = fresh.reshape(-1, OBS_DIM)
+            out[rows] = fresh.reshape(-1, self._obs_dim)
         self._obs = out
         return out, total.reshape(-1), done.reshape(-1), infos
 

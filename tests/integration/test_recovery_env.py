@@ -1,0 +1,123 @@
+"""The recovery procedure as the envs expose it: the phase in ``infos`` and the observations, the deck
+forecast and quiescence index, the envelope verdict, and the wave-off request in the action — only
+with the scenario's recovery on (``paper`` / ``rough_sea`` spaces unchanged)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from pettingzoo.test import api_test, parallel_api_test
+
+import swarm_env
+from swarm_env.rl.observations import (
+    OBS_DIM,
+    PHASE_LABELS,
+    RECOVERY_FEATURES,
+    RECOVERY_HORIZONS_S,
+    RECOVERY_OBS_DIM,
+    recovery_enabled,
+)
+from swarm_env.rl.vec_env import SwarmVecEnv
+from swarm_env.swarm.scenario import make_scenario
+
+SCENARIO = "sea_state_4"  # a real-sea preset: recovery on
+N_PHASES = len(PHASE_LABELS)
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    config = make_scenario(SCENARIO)
+    assert recovery_enabled(config), "the real-sea presets fly the recovery procedure"
+    return config
+
+
+def _zeros(env, n):
+    return {a: np.zeros(n, dtype=np.float32) for a in env.agents}
+
+
+def test_paper_and_rough_sea_keep_their_spaces_and_infos():
+    for name in ("paper", "rough_sea"):
+        env = swarm_env.parallel_env(scenario=name, max_cycles=5)
+        assert not recovery_enabled(env.scenario)
+        assert env.observation_space("drone_0").shape == (OBS_DIM,) == (37,)
+        assert env.action_space("drone_0").shape == (4,)
+        _, infos = env.reset(seed=1)
+        obs, _, _, _, infos = env.step(_zeros(env, 4))
+        assert all("phase" not in info for info in infos.values())
+        assert all(o.shape == (37,) for o in obs.values())
+
+
+def test_recovery_observations_hold_the_phase_forecast_and_envelope(scenario):
+    env = swarm_env.parallel_env(scenario=scenario, max_cycles=400)
+    assert env.observation_space("drone_0").shape == (OBS_DIM + RECOVERY_OBS_DIM,) == (58,)
+    assert env.action_space("drone_0").shape == (5,)
+    assert len(RECOVERY_FEATURES) == N_PHASES + 4 * len(RECOVERY_HORIZONS_S) + 2
+    obs, infos = env.reset(seed=3)
+    sim = env._task.sim
+    observer = env._observer
+    seen = set()
+    for step in range(300):
+        for i, agent in enumerate(env.possible_agents):
+            if agent not in obs:
+                continue
+            one_hot = obs[agent][OBS_DIM : OBS_DIM + N_PHASES]
+            # the one-hot phase is the infos' label, and the simulator's phase
+            assert one_hot.sum() == 1.0 and PHASE_LABELS[int(np.argmax(one_hot))] == infos[agent]["phase"]
+            assert infos[agent]["phase"] == PHASE_LABELS[int(sim.phase[0, i])]
+            assert obs[agent][-1] == float(sim.envelope[0] == 0)
+            assert np.all(np.isfinite(obs[agent])) and np.all(np.abs(obs[agent]) <= 10.0)
+            seen.add(infos[agent]["phase"])
+        if step % 50 == 0:
+            # the forecast part is the predictor's forecast at the slots, divided by its scales
+            fc = observer.predictor.forecast(sim.slots[:, :2], np.array(RECOVERY_HORIZONS_S))[0]  # (N, H, 4)
+            scales = np.array([f[1] for f in RECOVERY_FEATURES[N_PHASES:-2]])
+            expected = np.clip(fc.reshape(fc.shape[0], -1) / scales, -10, 10)
+            got = np.stack([obs[a][OBS_DIM + N_PHASES : -2] for a in env.possible_agents])
+            np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
+        obs, _, _, _, infos = env.step(_zeros(env, 5))
+    assert "approach" in seen or "holding" in seen
+
+
+def test_a_positive_fifth_component_requests_a_waveoff(scenario, monkeypatch):
+    env = swarm_env.parallel_env(scenario=scenario, max_cycles=50)
+    env.reset(seed=0)
+    asked = []
+    monkeypatch.setattr(env._task.sim, "request_waveoff", lambda mask: asked.append(np.array(mask)))
+    actions = _zeros(env, 5)
+    env.step(actions)
+    assert asked == []  # <= 0 asks nothing
+    actions["drone_3"][4] = 0.7
+    actions["drone_5"][4] = -0.7
+    env.step(actions)
+    assert len(asked) == 1 and asked[0].shape == (1, 10)
+    assert np.flatnonzero(asked[0][0]).tolist() == [3]
+    with pytest.raises(ValueError, match=r"action for drone_0: expected shape \(5,\), got \(4,\)"):
+        env.step({**actions, "drone_0": np.zeros(4, dtype=np.float32)})
+
+
+def test_parallel_api_with_recovery_on(scenario):
+    parallel_api_test(swarm_env.parallel_env(scenario=scenario, max_cycles=150), num_cycles=150)
+
+
+def test_aec_api_with_recovery_on(scenario):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        api_test(swarm_env.env(scenario=scenario, max_cycles=60), num_cycles=60)
+
+
+def test_vector_env_matches_the_parallel_env_with_recovery_on(scenario):
+    venv = SwarmVecEnv(scenario, 1, seed=5)
+    assert venv.observation_space.shape == (58,) and venv.action_space.shape == (5,)
+    env = swarm_env.parallel_env(scenario=scenario, max_cycles=venv.max_steps)
+    obs_p, _ = env.reset(seed=5)
+    obs_v = venv.reset()
+    np.testing.assert_array_equal(obs_v, np.stack([obs_p[a] for a in env.possible_agents]))
+    for _ in range(30):
+        obs_v, _, _, infos_v = venv.step(np.zeros((10, 5), dtype=np.float32))
+        obs_p, _, _, _, infos_p = env.step(_zeros(env, 5))
+    np.testing.assert_array_equal(obs_v, np.stack([obs_p[a] for a in env.possible_agents]))
+    assert [info["phase"] for info in infos_v] == [infos_p[a]["phase"] for a in env.possible_agents]
+    with pytest.raises(ValueError, match=r"actions: expected shape \(10, 5\), got \(10, 4\)"):
+        venv.step_async(np.zeros((10, 4), dtype=np.float32))

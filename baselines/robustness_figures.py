@@ -41,8 +41,8 @@ FIGURES: tuple[tuple[str, str, str, bool], ...] = (
 )
 #: The recovery procedure's figures (same fields), drawn when the cells have them.
 RECOVERY_FIGURES: tuple[tuple[str, str, str, bool], ...] = (
-    ("robustness_losses.png", "recovery_losses_per_1000", "losses per 1000 recoveries (in envelope)", True),
-    ("robustness_recovered.png", "recovery_all_recovered_share", "episodes with all recovered in budget [%]", False),
+    ("robustness_losses.png", "recovery_losses_per_1000", "losses / 1000 recoveries", True),
+    ("robustness_recovered.png", "recovery_all_recovered_share", "all recovered in budget [%]", False),
 )
 FIGURE_FILES = tuple(f[0] for f in FIGURES)
 _RATES = ("safe_touchdown_rate", "on_slot_rate", "recovery_all_recovered_share")

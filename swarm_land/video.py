@@ -9,7 +9,9 @@
 ``--video-speed X`` plays X simulated seconds per second (default 1, real time) and
 ``--video-fps N`` sets the frame rate (default 25). Everything is checked before the simulation
 starts (an MP4 without imageio says how to install it); the episode is re-run with a recorder
-after the command's own work, so the outputs without ``--video`` are the same as ever.
+after the command's own work, so the outputs without ``--video`` are the same as ever. The
+scenarios the videos show are read with the plan, before any work: a scenario file inside a
+directory that ``--overwrite`` moves aside when the run is committed is read before it moves.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import argparse
 import re
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -28,6 +30,7 @@ from swarm_env.errors import ConfigError
 if TYPE_CHECKING:  # the video machinery (numba, matplotlib) is imported when a video is asked for
     from baselines.outputs import OutputDir
     from baselines.policies import Policy
+    from swarm_env.swarm.scenario import ScenarioConfig
 
 __all__ = ["VideoPlan", "add_video_arguments", "video_plan", "write_eval_videos", "write_reproduce_video"]
 
@@ -98,6 +101,8 @@ class VideoPlan:
         overwrite: move an existing file aside (reproduce).
         claim: the claimed directory (eval).
         progress: progress bars while drawing.
+        scenarios: the scenarios the videos show, by the name the command line gave (a preset or a
+            file), read when the plan was made and flown by ``--airframe`` when given.
     """
 
     path: Path
@@ -107,6 +112,26 @@ class VideoPlan:
     overwrite: bool = False
     claim: OutputDir | None = None
     progress: bool = False
+    scenarios: dict[str, ScenarioConfig] = field(default_factory=dict)
+
+    def scenario(self, name: str) -> ScenarioConfig | str:
+        """The :class:`~swarm_env.swarm.scenario.ScenarioConfig` read for ``name`` (``name`` itself if none was)."""
+        return self.scenarios.get(name, name)
+
+
+def _read_scenarios(names: Sequence[str], airframe: str | None) -> dict[str, ScenarioConfig]:
+    """The scenarios ``names`` give, read now (the files may be moved aside before the videos are drawn)."""
+    from swarm_env.swarm.scenario import make_scenario
+
+    read: dict[str, ScenarioConfig] = {}
+    for name in names:
+        config = make_scenario(name)
+        if airframe is not None:  # the video shows what the command evaluated
+            from swarm_env.swarm.airframes import apply_airframe
+
+            config = apply_airframe(config, airframe)
+        read[name] = config
+    return read
 
 
 def video_plan(args: argparse.Namespace, prog: str, *, directory: bool) -> VideoPlan | None:
@@ -139,7 +164,8 @@ def video_plan(args: argparse.Namespace, prog: str, *, directory: bool) -> Video
                              f"(e.g. {Path(args.out) / 'videos'})")  # fmt: skip
         require_video_format(fmt)
         claim = claim_output_dir(path, "video", (), overwrite=args.overwrite, option="--video")
-        return VideoPlan(path, fmt, fps, speed, claim=claim, progress=progress)
+        scenarios = _read_scenarios(list(dict.fromkeys(args.scenario or ["paper"])), getattr(args, "airframe", None))
+        return VideoPlan(path, fmt, fps, speed, claim=claim, progress=progress, scenarios=scenarios)
     fmt = video_format(path)
     require_video_format(fmt)
     if path.is_dir():
@@ -150,7 +176,8 @@ def video_plan(args: argparse.Namespace, prog: str, *, directory: bool) -> Video
             f"to {path.name}.replaced-<date-time>"
         )
     ensure_writable(path.parent, "--video")
-    return VideoPlan(path, fmt, fps, speed, overwrite=bool(args.overwrite), progress=progress)
+    scenarios = _read_scenarios([args.scenario], getattr(args, "airframe", None))
+    return VideoPlan(path, fmt, fps, speed, overwrite=bool(args.overwrite), progress=progress, scenarios=scenarios)
 
 
 def write_reproduce_video(plan: VideoPlan, scenario: str, law: str, seed: int) -> list[Path]:
@@ -159,7 +186,7 @@ def write_reproduce_video(plan: VideoPlan, scenario: str, law: str, seed: int) -
     from baselines.policies import LQRIPolicy
     from baselines.video import record_episode, write_video
 
-    frames = record_episode(LQRIPolicy(law), scenario, seed, fps=plan.fps, speed=plan.speed)
+    frames = record_episode(LQRIPolicy(law), plan.scenario(scenario), seed, fps=plan.fps, speed=plan.speed)
     if plan.path.exists():
         moved = move_aside(plan.path, "--video")
         print(f"swarm-land reproduce: --overwrite: moved the earlier {plan.path} to {moved}", file=sys.stderr)
@@ -182,7 +209,7 @@ def write_eval_videos(plan: VideoPlan, policies: Sequence[Policy], scenarios: Se
     with plan.claim as directory:  # written beside DIR and swapped in whole (baselines.outputs)
         for scenario in scenarios:
             for policy in policies:
-                frames = record_episode(policy, scenario, seed, fps=plan.fps, speed=plan.speed)
+                frames = record_episode(policy, plan.scenario(scenario), seed, fps=plan.fps, speed=plan.speed)
                 stem = f"{_file_stem(policy.name)}-{_file_stem(frames.scenario.name)}"
                 target = directory / f"{stem}.{plan.fmt}"
                 k = 2

@@ -139,6 +139,28 @@ def test_3_overwrite_reads_a_scenario_file_inside_out_before_moving_it(tmp_path:
     assert config["scenario_file"]["sha256"] == hashlib.sha256(SCENARIO.encode()).hexdigest()
 
 
+@pytest.mark.parametrize("command", ["eval", "reproduce"])
+def test_3_overwrite_with_a_video_reads_a_scenario_file_inside_out_before_moving_it(
+    tmp_path: Path, capsys, command: str
+) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    scenario = out / "scn.toml"
+    scenario.write_text(SCENARIO.replace("[formation]", "max_time = 1.0"))  # a one-second episode
+    (out / "notes.txt").write_text("mine")
+    before = _tree(out)
+    video = tmp_path / ("videos" if command == "eval" else "calm.gif")
+    argv = [command, "--scenario", str(scenario), "--overwrite", "--out", str(out), "--no-figures",
+            "--video", str(video), "--video-fps", "2", "--video-speed", "10"]  # fmt: skip
+    if command == "eval":
+        argv += ["--episodes", "1", "--no-progress", "--video-format", "gif"]
+    assert main(argv) == 0, capsys.readouterr().err  # the video's episode re-read the file from where it went
+    (aside,) = tmp_path.glob("run.replaced-*")
+    assert _tree(aside) == before  # moved aside whole, at the commit
+    gif = video / "lqri-paper-calm.gif" if command == "eval" else video
+    assert gif.read_bytes()[:6] == b"GIF89a"
+
+
 # ----------------------------------------------- 4. a run appears whole or not
 def test_4_an_eval_interrupted_while_drawing_leaves_the_earlier_run(tmp_path: Path, capsys, monkeypatch) -> None:
     _stub_eval_figures(monkeypatch)

@@ -57,6 +57,7 @@ __all__ = [
     "UnsafeManifestError",
     "check_manifest_entry",
     "claim_output_dir",
+    "ctrl_c_held",
     "ensure_writable",
     "has_files",
     "move_aside",
@@ -203,7 +204,7 @@ def move_aside(directory: Path, option: str = "--out") -> Path:
 
 
 @contextlib.contextmanager
-def _ctrl_c_held() -> Iterator[None]:
+def ctrl_c_held() -> Iterator[None]:
     """Hold off Ctrl-C (in the main thread) while the block runs; a Ctrl-C that came is raised after it."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -325,7 +326,7 @@ class OutputDir:
                 raise ValueError(f"OutputDir.commit(): expected files written in {staging}, got {p}")
             names.append(Path(p).name)
         write_manifest(staging, self.kind, names)
-        with _ctrl_c_held():  # the swap and the bookkeeping of what is where go together
+        with ctrl_c_held():  # the swap and the bookkeeping of what is where go together
             old = self._install(staging, self._real)
             if old is not None:
                 self._remove_old_run(old)

@@ -30,16 +30,24 @@ from typing import Any
 import numpy as np
 
 from baselines.io import write_json_atomic
-from baselines.outputs import write_manifest
+from baselines.outputs import ctrl_c_held, write_manifest
 from baselines.rllib_policy import RLLIB_ALGO, RLlibPolicy
 from baselines.runs import Interrupted
 from swarm_env.errors import ConfigError
-from training.artifacts import claim_run_dir, write_curve
+from training.artifacts import claim_run_dir, follow_moved_inputs, write_curve
 from training.config import TrainConfig
 from training.rllib_config import RLlibConfig
 from training.train import curve_row
 
-__all__ = ["INSTALL_HINT", "actor_layers", "build_algo_config", "export_policy", "require_rllib", "train_rllib"]
+__all__ = [
+    "INSTALL_HINT",
+    "actor_layers",
+    "build_algo_config",
+    "drop_env_runners",
+    "export_policy",
+    "require_rllib",
+    "train_rllib",
+]
 
 INSTALL_HINT = "--backend rllib needs RLlib: pip install -e '.[rllib]'"
 _FILES = ("config.json", "policy.npz", "checkpoint", "learning_curve.csv", "best", "train_config.json")
@@ -138,7 +146,17 @@ def _live_layers(algo: Any, modules: list[str]) -> dict[str, list[tuple[np.ndarr
 def export_policy(
     directory: Path, algo: Any, cfg: TrainConfig, rl: RLlibConfig, extra: dict[str, Any], *, checkpoint: bool = True
 ) -> None:
-    """Write an RLlib policy directory: ``policy.npz``, the Algorithm ``checkpoint/`` and ``config.json`` (last)."""
+    """Write an RLlib policy directory: ``policy.npz``, the Algorithm ``checkpoint/`` and ``config.json`` (last).
+
+    Ctrl-C is held off while it writes (and raised after), so that the three always go together.
+    """
+    with ctrl_c_held():
+        _export_policy(directory, algo, cfg, rl, extra, checkpoint=checkpoint)
+
+
+def _export_policy(
+    directory: Path, algo: Any, cfg: TrainConfig, rl: RLlibConfig, extra: dict[str, Any], *, checkpoint: bool
+) -> None:
     from swarm_env.rl.rllib import PolicyMapping, module_ids
 
     formation = cfg.task.scenario.formation
@@ -169,6 +187,19 @@ def export_policy(
         "train": cfg.to_dict(), "rllib": rl.to_dict(), **extra,
     }  # fmt: skip
     write_json_atomic(directory / "config.json", config)
+
+
+def drop_env_runners(algo: Any) -> None:
+    """Kill the run's remote env runners now (``ray.kill``), without waiting for what they are doing.
+
+    After a Ctrl-C they are still sampling the interrupted iteration (minutes of it with large
+    batches on a loaded machine), and every call to them (a checkpoint, which asks for their
+    connector states; ``algo.stop()``, which asks each to stop) would queue behind that sample.
+    The local env runner, which holds the policy of the last finished iteration, stays.
+    """
+    group = getattr(algo, "env_runner_group", None)
+    if group is not None:
+        group.reset([])  # RLlib's way to replace the remote runners: it kills the old ones
 
 
 def _agent_steps(result: dict[str, Any]) -> int:
@@ -232,13 +263,15 @@ def train_rllib(
 
     Raises:
         ConfigError: for RLlib not installed, or an output directory that holds files (without ``overwrite``).
-        Interrupted: on Ctrl-C (the policy so far is written first).
+        Interrupted: on Ctrl-C (the policy of the last finished iteration is written first, without an
+            Algorithm checkpoint; the remote env runners are killed, not waited for).
     """
     require_rllib()
     say = log if log is not None else (lambda _message: None)
     moved = claim_run_dir(out, overwrite=overwrite)
     if moved is not None:
         say(f"--overwrite: moved the earlier run {out} to {moved}")
+        cfg = follow_moved_inputs(cfg, out, moved)  # a scenario file that lived in out is read where it went
     import torch
     from tqdm.auto import tqdm
 
@@ -275,8 +308,15 @@ def train_rllib(
             extra = {"timesteps_done": steps, "train_wall_time_s": round(time.time() - start, 1)}
             export_policy(out, algo, cfg, rl, extra)
         except KeyboardInterrupt:
-            export_policy(out, algo, cfg, rl, {"timesteps_done": steps, "interrupted": True})
-            raise Interrupted(f"interrupted at {steps} timesteps; the policy so far is in {out}") from None
+            # the policy of the last finished iteration, from the driver's own copy: no checkpoint (it
+            # would wait for the runners' interrupted sample), and the runners killed rather than asked
+            drop_env_runners(algo)
+            with contextlib.suppress(KeyboardInterrupt):  # a second Ctrl-C: the files are written first
+                export_policy(out, algo, cfg, rl, {"timesteps_done": steps, "interrupted": True}, checkpoint=False)
+            raise Interrupted(
+                f"interrupted at {steps} timesteps; the policy so far is in {out} (swarm-land eval --policy {out}); "
+                f"an RLlib run cannot be resumed yet: start it over with --overwrite --out {out}"
+            ) from None
         finally:
             algo.stop()
     return out

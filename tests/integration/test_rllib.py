@@ -253,6 +253,88 @@ def test_train_two_iterations_then_eval_the_directory(mapping, central, ray_loca
     assert entry["episodes"] == 2 and entry["policy_info"]["kind"] == "rllib"
 
 
+class _BusyRunners:
+    """The remote env runners of an interrupted iteration: still sampling, so any call to them would wait."""
+
+    def __init__(self) -> None:
+        self.replaced_by: list | None = None
+
+    def reset(self, new_remote_workers: list) -> None:
+        self.replaced_by = list(new_remote_workers)
+
+
+class _InterruptedAlgo:
+    """An RLlib Algorithm whose second iteration Ctrl-C interrupts (what ``train_rllib`` calls of one)."""
+
+    def __init__(self, modules) -> None:
+        import torch
+
+        torch.manual_seed(0)
+        self.modules = {}
+        for m in modules:
+            module = torch.nn.Module()
+            module.pi = torch.nn.Sequential(torch.nn.Linear(37, 8), torch.nn.Tanh(), torch.nn.Linear(8, 8))
+            self.modules[m] = module
+        self.env_runner_group = _BusyRunners()
+        self.iterations, self.saved, self.stopped = 0, False, False
+
+    def train(self) -> dict:
+        self.iterations += 1
+        if self.iterations == 2:
+            raise KeyboardInterrupt
+        return {"env_runners": {"num_agent_steps_sampled_lifetime": 640}}
+
+    def get_module(self, module_id: str):
+        return self.modules[module_id]
+
+    def save_to_path(self, path: str) -> None:
+        self.saved = True  # an Algorithm checkpoint asks the busy runners for their states: it would wait
+
+    def stop(self) -> None:
+        assert self.env_runner_group.replaced_by == [], "the runners are killed before anything waits for them"
+        self.stopped = True
+
+
+def test_ctrl_c_in_rllib_training_kills_the_runners_and_leaves_a_whole_policy_directory(tmp_path, monkeypatch):
+    import contextlib
+
+    import training.rllib_train as rllib_train
+    from baselines.rllib_policy import RLlibPolicy
+    from baselines.runs import Interrupted
+    from training.rllib_config import load_rllib_config
+
+    cfg, rl = load_rllib_config(None, ["scenario=rough_sea", "timesteps=100000", "eval_every=10000000",
+                                       "action_repeat=20", "rllib.policy_mapping=level"])  # fmt: skip
+    made: list[_InterruptedAlgo] = []
+
+    class Config:
+        def build_algo(self):
+            made.append(_InterruptedAlgo(module_ids("level", cfg.task.scenario.formation)))
+            return made[-1]
+
+    summary = {"episodes": 1, "landed_rate": 1.0, "safe_touchdown_rate": 1.0, "on_slot_rate": 1.0}
+    monkeypatch.setattr(rllib_train, "build_algo_config", lambda *_: Config())
+    monkeypatch.setattr(rllib_train, "_ray", lambda _rl: contextlib.nullcontext())  # no Ray needed
+    monkeypatch.setattr(rllib_train, "_evaluate", lambda *_: summary)
+    out = tmp_path / "run"
+    with pytest.raises(Interrupted) as caught:
+        rllib_train.train_rllib(cfg, rl, out, progress=False)
+    assert f"interrupted at 640 timesteps; the policy so far is in {out}" in caught.value.message
+    assert f"start it over with --overwrite --out {out}" in caught.value.message  # what to do next
+    algo = made[0]
+    assert algo.env_runner_group.replaced_by == [] and algo.stopped and not algo.saved  # no checkpoint to wait for
+    config = json.loads((out / "config.json").read_text())
+    assert config["interrupted"] is True and config["timesteps_done"] == 640
+    policy = RLlibPolicy(out)  # the directory is a whole policy: the last finished iteration's actor
+    obs = np.random.default_rng(0).uniform(-1, 1, (2, 10, 37)).astype(np.float32)
+    import torch
+
+    with torch.no_grad():
+        expected = algo.modules["level_2"].pi(torch.from_numpy(obs[:, 4])).numpy()[:, :4]
+    np.testing.assert_allclose(policy.act(obs)[:, 4], np.clip(expected, -1, 1), atol=1e-6)
+    assert not (out / "checkpoint").exists() and not list(out.glob(".save-*"))
+
+
 def test_rllib_backend_input_errors_are_one_line(tmp_path, capsys, monkeypatch):
     out = str(tmp_path / "x")
     assert main(["train", "--backend", "rllib", "--out", out, "--resume"]) == 2

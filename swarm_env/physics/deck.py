@@ -42,6 +42,7 @@ __all__ = [
     "heading_trig",
     "set_heading",
     "ship_deck_pose_into",
+    "sinusoid_motion",
     "surface_at",
     "surface_below",
 ]
@@ -368,6 +369,27 @@ def deck_pose(
         out,
     )
     return out.reshape(*t_arr.shape, N_POSE)
+
+
+def sinusoid_motion(waves: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Heave, roll, pitch and their rates of many worlds' sinusoidal decks at given times.
+
+    The numpy form of :func:`deck_kinematics_into`'s oscillation (no translation), for looking
+    at a deck's past or future without stepping it.
+
+    Args:
+        waves: (W, 3, K, 3) each world's terms, as from :meth:`DeckConfig.waves`.
+        t: (W, T) times, s.
+
+    Returns:
+        (W, T, 6): heave (m), roll, pitch (rad), heave rate (m/s), roll rate, pitch rate (rad/s).
+    """
+    a, w, ph = waves[..., 0], waves[..., 1], waves[..., 2]  # (W, 3, K)
+    arg = w[:, None] * np.asarray(t, dtype=np.float64)[:, :, None, None] + ph[:, None]  # (W, T, 3, K)
+    out = np.empty((*arg.shape[:2], 6))
+    out[..., :3] = np.sum(a[:, None] * np.sin(arg), axis=-1)
+    out[..., 3:] = np.sum((a * w)[:, None] * np.cos(arg), axis=-1)
+    return out
 
 
 def heading_trig(heading_deg: float) -> tuple[float, float]:

@@ -134,6 +134,7 @@ __all__ = [
     "sea_motion",
     "sea_motion_advance",
     "sea_motion_advance_worlds",
+    "sea_motion_at",
     "sea_state",
     "spectral_moment",
 ]
@@ -969,6 +970,33 @@ def evaluate(realisation: SeaRealisation, t: np.ndarray | float) -> dict[str, np
     names = ("heave", "roll", "pitch", "elevation")
     out = {name: values[i].reshape(t_arr.shape) for i, name in enumerate(names)}
     out.update({f"{name}_rate": rates[i].reshape(t_arr.shape) for i, name in enumerate(names)})
+    return out
+
+
+def sea_motion_at(phasor: np.ndarray, coef: np.ndarray, offsets_s: np.ndarray) -> np.ndarray:
+    """Heave, roll, pitch and their rates of many worlds at times offset from their phasors' time.
+
+    A read-only look at the realisation the simulator holds (``WorldArrays.sea_phasor`` and
+    ``sea_coef``): the sea is a sum of components, so its past and future are known exactly.
+
+    Args:
+        phasor: (W, 2, K) = (cos, sin) of ``ωe t + ε`` at each world's current time t.
+        coef: (W, N_SEA_COEF, K) from :meth:`SeaRealisation.kernel_arrays`.
+        offsets_s: (T,) times relative to t, s (negative: the past).
+
+    Returns:
+        (W, T, 6): :data:`MOTION_NAMES` at ``t + offsets_s`` (m, rad, m/s, rad/s).
+    """
+    tau = np.asarray(offsets_s, dtype=np.float64).reshape(-1)
+    w = coef[:, COEF_OMEGA, None, :]  # (W, 1, K)
+    turn_c, turn_s = np.cos(w * tau[None, :, None]), np.sin(w * tau[None, :, None])  # (W, T, K)
+    c = phasor[:, 0, None, :] * turn_c - phasor[:, 1, None, :] * turn_s
+    s = phasor[:, 1, None, :] * turn_c + phasor[:, 0, None, :] * turn_s
+    re, im = coef[:, _RE : _RE + 3], coef[:, _IM : _IM + 3]  # (W, 3, K)
+    out = np.empty((coef.shape[0], tau.size, 6))
+    out[..., :3] = np.einsum("wtk,wdk->wtd", c, re) - np.einsum("wtk,wdk->wtd", s, im)
+    # d/dt of Re(b e^{iφ}) = Re(iω b e^{iφ}): -ω (re s + im c)
+    out[..., 3:] = -np.einsum("wtk,wdk->wtd", w * s, re) - np.einsum("wtk,wdk->wtd", w * c, im)
     return out
 
 

@@ -121,3 +121,42 @@ def test_vector_env_matches_the_parallel_env_with_recovery_on(scenario):
     assert [info["phase"] for info in infos_v] == [infos_p[a]["phase"] for a in env.possible_agents]
     with pytest.raises(ValueError, match=r"actions: expected shape \(10, 5\), got \(10, 4\)"):
         venv.step_async(np.zeros((10, 4), dtype=np.float32))
+
+
+def test_eval_reports_the_recovery_from_its_own_rows(scenario, tmp_path):
+    """summary.json's "recovery" is the report of the episodes.csv rows' recovery columns (a short budget)."""
+    import csv
+    import dataclasses
+
+    from baselines.evaluate import RECORD_FIELDS, RECOVERY_RECORD_FIELDS, evaluate
+    from baselines.recovery_report import RecoveryRecords, recovery_summary
+    from baselines.report import write_episodes_csv
+
+    short = scenario.replace(recovery=dataclasses.replace(scenario.recovery, budget_s=40.0))
+    result = evaluate("lqri-paper", short, episodes=2, seed=11, workers=1)
+    report = result.summary["recovery"]
+    rows = result.records
+    assert report["episodes"] == 2 and sum(report["envelope"].values()) == 2
+    e, n = 2, 10
+
+    def grid(name, default=np.nan):
+        return np.array([default if getattr(r, name) is None else getattr(r, name) for r in rows]).reshape(e, n)
+
+    rec = RecoveryRecords(
+        outcome=grid("outcome").astype(object), touchdown_time_s=grid("touchdown_time_s").astype(float),
+        t_cleared=grid("t_cleared_s").astype(float), waveoffs=grid("waveoffs").astype(int),
+        recovered=grid("recovered").astype(bool), in_envelope=grid("in_envelope")[:, 0].astype(bool),
+        envelope=grid("envelope")[:, 0].astype(object), makespan_s=grid("makespan_s")[:, 0].astype(float),
+    )  # fmt: skip
+    expected = recovery_summary(rec, intervals=result.summary["distinct_episodes"] > 1,
+                                clearance=report["clearance"], information=report["information"])  # fmt: skip
+    # the touchdown time of a drone lost on the deck is in the simulator's record, not in its csv row
+    for part in ("in_envelope", "out_of_envelope"):
+        assert report[part].get("losses") == expected[part].get("losses")
+    assert report["in_envelope"]["recoveries"] == expected["in_envelope"]["recoveries"]
+    assert report["in_envelope"]["all_recovered_share"] == expected["in_envelope"]["all_recovered_share"]
+    assert report["in_envelope"]["waveoffs"] == expected["in_envelope"]["waveoffs"]
+    assert report["in_envelope"]["makespan_s"] == expected["in_envelope"]["makespan_s"]
+    path = write_episodes_csv(tmp_path / "episodes.csv", [result])
+    with path.open() as handle:
+        assert tuple(next(csv.reader(handle))) == (*RECORD_FIELDS, *RECOVERY_RECORD_FIELDS)

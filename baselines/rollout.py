@@ -32,7 +32,7 @@ from baselines.policies import Policy
 from swarm_env.rl.actions import N_ACTIONS
 from swarm_env.rl.observations import OBS_DIM
 from swarm_env.rl.task import LandingTask
-from swarm_env.swarm.outcomes import OutcomeRecords
+from swarm_env.swarm.outcomes import OutcomeRecords, RecoveryRecord
 from swarm_env.swarm.scenario import ScenarioConfig
 from swarm_env.swarm.seeding import episode_seed
 from swarm_env.swarm.simulator import SwarmSimulator
@@ -63,6 +63,9 @@ class Rollout:
                 status=np.concatenate([p.records.status for p in parts]),
                 failure=np.concatenate([p.records.failure for p in parts]),
                 touchdown=np.concatenate([p.records.touchdown for p in parts]),
+                recovery=None
+                if parts[0].records.recovery is None
+                else RecoveryRecord.concatenate([p.records.recovery for p in parts if p.records.recovery is not None]),
             ),
             episode_time=np.concatenate([p.episode_time for p in parts]),
             seeds=np.concatenate([p.seeds for p in parts]),

@@ -25,7 +25,17 @@ from swarm_env.physics.wind import N_SCALES, N_WIND_PARAMS
 from swarm_env.swarm.outcomes import N_TOUCHDOWN
 from swarm_env.swarm.touchdown import N_LAND, N_TD_PARAMS
 
-__all__ = ["N_CONTACT", "N_FORMATION", "N_KEYS", "N_QUAD", "StepInputs", "StepParams", "WorldArrays", "check_bundles"]
+__all__ = [
+    "N_CONTACT",
+    "N_FORMATION",
+    "N_KEYS",
+    "N_QUAD",
+    "N_RECOVERY",
+    "StepInputs",
+    "StepParams",
+    "WorldArrays",
+    "check_bundles",
+]
 
 #: Columns of :attr:`StepParams.formation`: landing-command time, filter coefficient, initial altitude
 #: reference, 1 where a follower rejoins the tree when its parent fails (else 0), the touchdown sink.
@@ -37,6 +47,8 @@ N_QUAD = 5
 #: Columns of :attr:`WorldArrays.keys`: the per-step random streams wind, sensors, deck sensing, links.
 N_KEYS = 4
 KEY_WIND, KEY_SENSORS, KEY_DECK, KEY_LINK = 0, 1, 2, 3
+#: Columns of :attr:`WorldArrays.recovery` (:mod:`swarm_env.swarm.recovery`'s ``R_*``).
+N_RECOVERY = 7
 #: Columns of :attr:`WorldArrays.rotor_limits`: per-rotor thrust limit, lag, mean lag, rotor radius,
 #: ground-effect floor.
 N_ROTOR_LIMITS = 5
@@ -97,6 +109,8 @@ class WorldArrays(NamedTuple):
         land: (W, N, 4) each drone's land detector: first-contact time (s, NaN before), thrust then (N),
             yaw then (rad), the gear's friction use at its last contact sub-step (NaN before contact)
             (:mod:`swarm_env.swarm.touchdown`).
+        recovery: (W, N, 7) the recovery manager's per-drone station and descent
+            (:data:`swarm_env.swarm.recovery.N_RECOVERY` columns); no rows without recovery.
     """
 
     state: np.ndarray
@@ -145,6 +159,7 @@ class WorldArrays(NamedTuple):
     link_loss: np.ndarray
     gear: np.ndarray
     land: np.ndarray
+    recovery: np.ndarray
 
 
 class StepParams(NamedTuple):
@@ -178,6 +193,8 @@ class StepParams(NamedTuple):
         centre_of_rotation: (3,) the ship's centre of rotation in deck coordinates, m.
         touchdown_on: 1 for the physical touchdown model, 0 for the instant one (v0.1's).
         touchdown: (N_TD_PARAMS,) the physical model's parameters (:func:`swarm_env.swarm.setup.touchdown_params`).
+        recovery_on: 1 when the recovery procedure sets the references of drones it has taken over.
+        recovery: (2,) the recovery descent's speed and its final segment's speed, m/s.
     """
 
     consts: np.ndarray
@@ -211,6 +228,8 @@ class StepParams(NamedTuple):
     centre_of_rotation: np.ndarray
     touchdown_on: int
     touchdown: np.ndarray
+    recovery_on: int
+    recovery: np.ndarray
 
 
 class StepInputs(NamedTuple):
@@ -289,6 +308,7 @@ def _world_shapes(world: WorldArrays) -> dict[str, tuple[tuple[int, ...], Any]]:
         "link_loss": ((w,), f8),
         "gear": ((w, n, N_GEAR_STATE), f8),
         "land": ((w, n, N_LAND), f8),
+        "recovery": ((world.recovery.shape[0], n, N_RECOVERY), f8),
     }
 
 
@@ -311,7 +331,7 @@ def check_bundles(world: WorldArrays, params: StepParams) -> None:
     for name, flag, first in (
         ("measured", params.sensors_on, world.measured), ("deck_measured", params.deck_sensing_on, world.deck_measured),
         ("link_received", params.link_on, world.link_received), ("wind", params.wind_on, world.wind),
-        ("rotor_thrust", params.rotors_on, world.rotor_thrust),
+        ("rotor_thrust", params.rotors_on, world.rotor_thrust), ("recovery", params.recovery_on, world.recovery),
     ):  # fmt: skip
         expected = w if flag else 0
         if first.shape[0] != expected:
@@ -325,6 +345,7 @@ def check_bundles(world: WorldArrays, params: StepParams) -> None:
         ("formation", (N_FORMATION,)), ("deck_extent", (4,)), ("contact", (N_CONTACT,)), ("airwake", (17,)),
         ("drag", (6,)), ("rotor_mixer", (4, 4)), ("rotor_inverse", (4, 4)), ("sensor_groups", (4, 6)),
         ("deck_groups", (4, 6)), ("centre_of_rotation", (3,)), ("touchdown", (N_TD_PARAMS,)),
+        ("recovery", (2,)),
     ):  # fmt: skip
         arr = getattr(params, name)
         if arr.shape != shape:

@@ -43,6 +43,7 @@ from swarm_env.swarm.step_parts import (
     C_SAFE,
     F_FILTER_A,
     F_REJOIN,
+    F_SINK,
     FINAL_DESCENT_HEIGHT_M,
     NO_CONTACT,
     TOUCHED_DOWN,
@@ -52,6 +53,7 @@ from swarm_env.swarm.step_parts import (
     leader_reference,
     limit_and_integrate,
     lqri_law,
+    recovery_reference,
     ride_deck,
 )
 from swarm_env.swarm.touchdown import (
@@ -192,12 +194,19 @@ def step_world(w: int, world: WorldArrays, params: StepParams, inputs: StepInput
             # a failed drone flies no more; its formation reference stays for its children
             reference[w, i, 0], reference[w, i, 1], reference[w, i, 2] = rx, ry, rz
             continue
+        vr = (vrx, vry, vrz)
+        if params.recovery_on and world.recovery[w, i, 0] > 0.0:
+            # the recovery procedure's station and descent (swarm_env.swarm.recovery) instead
+            deck_known = world.deck_measured[w] if params.deck_sensing_on else pose
+            rx, ry, rz, vx_r, vy_r, vz_r = recovery_reference(deck_known, t0, world.recovery[w, i],
+                                                              params.recovery, fp[F_SINK])  # fmt: skip
+            vr = (vx_r, vy_r, vz_r)
         s = load_state(sm, i)
         r = (rx + setpoint[w, i, 0], ry + setpoint[w, i, 1], rz + setpoint[w, i, 2], setpoint[w, i, 3])
         for c in range(4):
             reference[w, i, c] = r[c]
         xi = (integrators[w, i, 0], integrators[w, i, 1], integrators[w, i, 2])
-        b = lqri_law(s, r, (vrx, vry, vrz), xi, law, kp, ki, u_trim)
+        b = lqri_law(s, r, vr, xi, law, kp, ki, u_trim)
         on_gear = td_on and land[i, L_T_CONTACT] == land[i, L_T_CONTACT]
         if on_gear:
             # on its gear the land detector commands the drone, under every law and policy: the

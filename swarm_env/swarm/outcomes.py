@@ -43,6 +43,8 @@ __all__ = [
     "DroneOutcome",
     "Failure",
     "OutcomeRecords",
+    "Phase",
+    "RecoveryRecord",
     "SafetyThresholds",
     "Status",
     "Touchdown",
@@ -63,6 +65,24 @@ class Status(enum.IntEnum):
     @property
     def label(self) -> str:
         """``"flying"``, ``"landed"`` or ``"failed"`` (``infos[agent]["status"]``)."""
+        return self.name.lower()
+
+
+class Phase(enum.IntEnum):
+    """A drone's phase of the recovery procedure (the simulator's ``phase`` array, int8;
+    :mod:`swarm_env.swarm.recovery`). Without recovery every drone stays ``APPROACH``."""
+
+    APPROACH = 0
+    HOLDING = 1
+    CLEARED = 2
+    DESCENDING = 3
+    WAVED_OFF = 4
+    LANDED = 5
+    FAILED = 6
+
+    @property
+    def label(self) -> str:
+        """``"approach"``, ``"holding"``, ... (``infos[agent]["phase"]``)."""
         return self.name.lower()
 
 
@@ -249,6 +269,88 @@ class SafetyThresholds:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+#: Envelope verdict labels by code (``swarm_env.physics.envelope``'s GO, HOLD, NO_FLY).
+ENVELOPE_LABELS = ("go", "hold", "no_fly")
+
+
+@dataclass(frozen=True)
+class RecoveryRecord:
+    """The recovery procedure's record of a batch of episodes (:mod:`swarm_env.swarm.recovery`).
+
+    A drone is *recovered* when it landed (status ``LANDED``, the dwell's verdict given) with its
+    touchdown inside the budget. A drone still holding (or descending) at the end is not recovered
+    and not lost: status flying, failure ``TIMEOUT``. Losses are failures (TIPPED, SLID_OFF,
+    GEAR_FAIL, WATER, COLLISION...).
+
+    Attributes:
+        phase: (E, N) int8 :class:`Phase` at the end (``LANDED``/``FAILED`` from the status).
+        t_cleared: (E, N) each drone's last clearance time, s (NaN: never cleared).
+        waveoffs: (E, N) int16 wave-offs.
+        recovered: (E, N) bool, landed within the budget.
+        envelope: (E,) int8 envelope verdict (GO 0, HOLD 1, NO_FLY 2).
+        makespan_s: (E,) time of the last touchdown when all drones were recovered, else NaN, s.
+        clearance: the clearance mode (``"schedule"``, ``"lull"``, ``"oracle"``).
+        information: its information class (``"schedule"``, ``"deck history"``, ``"oracle"``).
+    """
+
+    phase: np.ndarray
+    t_cleared: np.ndarray
+    waveoffs: np.ndarray
+    recovered: np.ndarray
+    envelope: np.ndarray
+    makespan_s: np.ndarray
+    clearance: str
+    information: str
+
+    @classmethod
+    def of(
+        cls, phase: np.ndarray, t_cleared: np.ndarray, waveoffs: np.ndarray, envelope: np.ndarray,
+        status: np.ndarray, touchdown: np.ndarray, budget_s: float, clearance: str, information: str,
+    ) -> RecoveryRecord:  # fmt: skip
+        """The record of simulator arrays (copies)."""
+        status = np.asarray(status)
+        ph = np.array(phase, dtype=np.int8)
+        ph[status == Status.LANDED] = Phase.LANDED
+        ph[status == Status.FAILED] = Phase.FAILED
+        t_td = np.asarray(touchdown)[..., Touchdown.TIME]
+        with np.errstate(invalid="ignore"):
+            recovered = (status == Status.LANDED) & (t_td <= budget_s)
+        every = recovered.all(axis=1)
+        last = np.max(np.where(recovered, t_td, -np.inf), axis=1)
+        return cls(
+            phase=ph, t_cleared=np.array(t_cleared, dtype=np.float64), waveoffs=np.array(waveoffs, dtype=np.int16),
+            recovered=recovered, envelope=np.array(envelope, dtype=np.int8),
+            makespan_s=np.where(every, last, np.nan), clearance=str(clearance), information=str(information),
+        )  # fmt: skip
+
+    @property
+    def in_envelope(self) -> np.ndarray:
+        """(E,) bool: the episode's envelope verdict is GO."""
+        return self.envelope == 0
+
+    @property
+    def envelope_labels(self) -> np.ndarray:
+        """(E,) object array: ``"go"``, ``"hold"`` or ``"no_fly"``."""
+        return np.array(ENVELOPE_LABELS, dtype=object)[self.envelope]
+
+    @property
+    def phase_labels(self) -> np.ndarray:
+        """(E, N) object array of phase labels (``"landed"``, ``"holding"``...)."""
+        return np.array([p.label for p in Phase], dtype=object)[self.phase]
+
+    @classmethod
+    def concatenate(cls, parts: list[RecoveryRecord]) -> RecoveryRecord:
+        """The records one after the other (of one scenario: the first's clearance and information)."""
+        return cls(
+            **{
+                name: np.concatenate([getattr(p, name) for p in parts])
+                for name in ("phase", "t_cleared", "waveoffs", "recovered", "envelope", "makespan_s")
+            },
+            clearance=parts[0].clearance,
+            information=parts[0].information,
+        )
+
+
 @dataclass(frozen=True)
 class OutcomeRecords:
     """The outcomes of a batch of episodes, arrays over (episodes or worlds E, drones N).
@@ -257,11 +359,13 @@ class OutcomeRecords:
         status: (E, N) :class:`Status` codes at the end.
         failure: (E, N) :class:`Failure` codes, ``TIMEOUT`` where a drone was still flying at truncation.
         touchdown: (E, N, N_TOUCHDOWN) touchdown records, NaN where the drone did not land.
+        recovery: the recovery procedure's record, ``None`` without recovery.
     """
 
     status: np.ndarray
     failure: np.ndarray
     touchdown: np.ndarray
+    recovery: RecoveryRecord | None = None
 
     @property
     def landed(self) -> np.ndarray:
@@ -332,8 +436,9 @@ class OutcomeRecords:
 
 
 def outcome_records(
-    status: np.ndarray, failure: np.ndarray, touchdown: np.ndarray, truncated: np.ndarray | bool
-) -> OutcomeRecords:
+    status: np.ndarray, failure: np.ndarray, touchdown: np.ndarray, truncated: np.ndarray | bool,
+    *, recovery: RecoveryRecord | None = None,
+) -> OutcomeRecords:  # fmt: skip
     """The outcomes of simulator arrays: a drone still flying in a truncated episode timed out.
 
     Args:
@@ -341,6 +446,7 @@ def outcome_records(
         failure: (E, N) failure codes as the simulator sets them.
         touchdown: (E, N, 8) touchdown records.
         truncated: (E,) bool (or one bool): whether each episode ended by truncation.
+        recovery: the recovery procedure's record, kept as it is.
 
     Returns:
         Copies of the arrays, with ``Failure.TIMEOUT`` set where a drone timed out.
@@ -349,7 +455,9 @@ def outcome_records(
     codes = np.array(failure, dtype=np.int8)
     trunc = np.broadcast_to(np.asarray(truncated, dtype=bool), status.shape[:1])
     codes[(status == Status.FLYING) & trunc[:, None] & (codes == Failure.NONE)] = Failure.TIMEOUT
-    return OutcomeRecords(status=status, failure=codes, touchdown=np.array(touchdown, dtype=np.float64))
+    return OutcomeRecords(
+        status=status, failure=codes, touchdown=np.array(touchdown, dtype=np.float64), recovery=recovery
+    )
 
 
 def outcome_names(

@@ -39,6 +39,7 @@ from swarm_env.physics.ship import water_level as ship_water_level
 from swarm_env.physics.wind import AirwakeConfig, DragConfig, WindConfig
 from swarm_env.swarm.formation import FormationConfig
 from swarm_env.swarm.lqri import ActuatorLimits, LQRIConfig
+from swarm_env.swarm.recovery import RecoveryConfig
 from swarm_env.swarm.scenario_files import PRESETS, load_scenario_file
 
 __all__ = [
@@ -100,6 +101,11 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "sensors.*.bias_correlation_time_s": (1e-4, _INF, "s"),
     "deck_sensing.*.bias_correlation_time_s": (1e-4, _INF, "s"),
     "sensors.bias_update_period_s": (1e-4, 3600.0, "s"), "deck_sensing.bias_update_period_s": (1e-4, 3600.0, "s"),
+    "recovery.hold_height_m": (0.0, 100.0, "m"), "recovery.hold_astern_m": (0.0, 100.0, "m"),
+    "recovery.spacing_s": (0.0, 3600.0, "s"), "recovery.first_clearance_s": (0.0, 3600.0, "s"),
+    "recovery.descent_speed_mps": (0.01, 10.0, "m/s"), "recovery.final_speed_mps": (0.01, 10.0, "m/s"),
+    "recovery.final_height_m": (0.0, 100.0, "m"), "recovery.commit_height_m": (0.0, 100.0, "m"),
+    "recovery.budget_s": (1.0, 3500.0, "s"), "recovery.decision_period_s": (1e-3, 1.0, "s"),
 }  # fmt: skip
 #: Fields whose numbers are data read from a file of their own (an RAO table), not settings.
 _NOT_SETTINGS = ("ship.response.table",)
@@ -341,6 +347,9 @@ class ScenarioConfig:
         link: leader-follower links with delay and loss (off: the parent's measured position, at once).
         touchdown: the touchdown model (``"instant"``, v0.1's, or ``"physical"``: gear, contact, land
             detector and spool-down, outcomes decided over a dwell) and its parameters.
+        recovery: the recovery procedure (off: the paper's landing schedule; on: hold-off, clearance,
+            descent, wave-off, :mod:`swarm_env.swarm.recovery`); with it on, ``max_time`` follows its
+            budget (``budget_s`` plus the touchdown dwell, so that a touchdown in the budget is judged).
         control_period: the controller's sampling time, s (paper: 0.01).
         physics_substeps: RK4 steps per control period.
         max_time: episode length before truncation, s.
@@ -367,6 +376,7 @@ class ScenarioConfig:
     deck_sensing: DeckSensingConfig = field(default_factory=DeckSensingConfig)
     link: LinkConfig = field(default_factory=LinkConfig)
     touchdown: TouchdownConfig = field(default_factory=TouchdownConfig)
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     control_period: float = 0.01
     physics_substeps: int = 1
     max_time: float = 90.0
@@ -393,12 +403,23 @@ class ScenarioConfig:
             ("deck_sensing", DeckSensingConfig),
             ("link", LinkConfig),
             ("touchdown", TouchdownConfig),
+            ("recovery", RecoveryConfig),
         ):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: expected a {kind.__name__}, got {getattr(self, name)!r}")
         v.positive("control_period", self.control_period)
         v.positive_int("physics_substeps", self.physics_substeps)
         v.positive("max_time", self.max_time)
+        if self.recovery.enabled:
+            # the episode lasts the recovery's budget, and a touchdown's dwell after it
+            dwell = self.touchdown.dwell_s if self.touchdown.physical else 0.0
+            object.__setattr__(self, "max_time", float(self.recovery.budget_s + dwell))
+            step = self.recovery.decision_period_s / self.control_period
+            if abs(step - round(step)) > 1e-6:
+                raise ConfigError(
+                    f"recovery.decision_period_s: expected a whole number of control periods "
+                    f"({self.control_period} s), got {self.recovery.decision_period_s}"
+                )
         v.non_negative("slot_margin", self.slot_margin)
         if self.touchdown.physical:
             self.touchdown.gear.check_airframe(self.quad.arm_length)
@@ -525,6 +546,8 @@ def _sea_state(n: int, turbulence: str) -> ScenarioConfig:
         # touchdown as physics: four compliant feet on the moving deck, the land detector and
         # spool-down, the outcome decided over a 5 s dwell (swarm_env.physics.contact)
         touchdown=TouchdownConfig(model="physical"),
+        # recovered as ships recover aircraft: hold-off, clearance one by one, wave-off, a 10 min budget
+        recovery=RecoveryConfig(enabled=True),
     )
 
 

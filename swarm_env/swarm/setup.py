@@ -14,7 +14,7 @@ from swarm_env.physics.quadrotor import N_CONTROLS, N_STATES
 from swarm_env.physics.sea import N_SEA_COEF
 from swarm_env.physics.sensors import DeckSensingConfig, SensorConfig
 from swarm_env.physics.wind import N_SCALES, N_WIND_PARAMS
-from swarm_env.swarm.bundles import N_KEYS, StepParams, WorldArrays
+from swarm_env.swarm.bundles import N_KEYS, N_RECOVERY, StepParams, WorldArrays
 from swarm_env.swarm.lqri import LAWS, LQRIGains
 from swarm_env.swarm.outcomes import N_TOUCHDOWN
 from swarm_env.swarm.scenario import ScenarioConfig
@@ -103,6 +103,8 @@ def step_params(sc: ScenarioConfig, law: str, gains: LQRIGains, u_trim: np.ndarr
         centre_of_rotation=np.asarray(sc.ship.centre_of_rotation, dtype=np.float64),
         touchdown_on=int(sc.touchdown.physical),
         touchdown=touchdown_params(sc),
+        recovery_on=int(sc.recovery.enabled),
+        recovery=sc.recovery.params,
     )
 
 
@@ -186,4 +188,5 @@ def empty_world(sc: ScenarioConfig, n_worlds: int) -> WorldArrays:
         link_loss=np.full(w, float(sc.link.effective_loss_probability) if sc.link.enabled else 0.0),
         gear=np.zeros((w, n, N_GEAR_STATE)),
         land=np.full((w, n, N_LAND), np.nan),
+        recovery=np.zeros((w if sc.recovery.enabled else 0, n, N_RECOVERY)),
     )

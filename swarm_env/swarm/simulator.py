@@ -21,7 +21,8 @@ from swarm_env.swarm.bundles import StepInputs, WorldArrays, check_bundles
 from swarm_env.swarm.episode import start_episode
 from swarm_env.swarm.formation import agent_ids
 from swarm_env.swarm.lqri import LAWS, LQRIGains, bumpless_integrators, lqri_gains
-from swarm_env.swarm.outcomes import DroneOutcome, OutcomeRecords, Status, outcome_records
+from swarm_env.swarm.outcomes import DroneOutcome, OutcomeRecords, RecoveryRecord, Status, outcome_records
+from swarm_env.swarm.recovery_manager import RecoveryManager
 from swarm_env.swarm.scenario import RandomisationConfig, ScenarioConfig, make_scenario
 from swarm_env.swarm.seeding import MAX_SEED, fresh_seed, validate_seed
 from swarm_env.swarm.setup import empty_world, step_params
@@ -70,6 +71,13 @@ class SwarmSimulator:
         step_count: (n_worlds,) control steps since each world's reset.
         seeds: (n_worlds,) each world's episode seed.
         ship_speed, course: (n_worlds,) each episode's ship speed (m/s) and course (deg).
+        phase: (n_worlds, n_drones) int8 :class:`~swarm_env.swarm.outcomes.Phase` of the recovery
+            procedure (all ``APPROACH`` without recovery).
+        t_cleared: (n_worlds, n_drones) time of each drone's last clearance, s (NaN until cleared).
+        waveoffs: (n_worlds, n_drones) int16 wave-offs so far.
+        envelope: (n_worlds,) int8 each episode's envelope verdict (GO 0, HOLD 1, NO_FLY 2; GO
+            without recovery).
+        recovery: the :class:`~swarm_env.swarm.recovery_manager.RecoveryManager`, ``None`` without recovery.
     """
 
     def __init__(
@@ -115,6 +123,11 @@ class SwarmSimulator:
         self.seeds = np.zeros(w, dtype=np.int64)
         self.ship_speed = np.zeros(w)
         self.course = np.zeros(w)
+        self.phase = np.zeros((w, self.n_drones), dtype=np.int8)
+        self.t_cleared = np.full((w, self.n_drones), np.nan)
+        self.waveoffs = np.zeros((w, self.n_drones), dtype=np.int16)
+        self.envelope = np.zeros(w, dtype=np.int8)
+        self.recovery = RecoveryManager(self) if sc.recovery.enabled else None
         self.reset(seeds=first_seed)
 
     # ------------------------------------------------------------------ state
@@ -203,6 +216,8 @@ class SwarmSimulator:
             if trim is not None:
                 wa.integrators[w] += self._trim_integrators(trim)
         wa.reference[idx] = 0.0
+        if self.recovery is not None:
+            self.recovery.reset(idx)
 
     def _trim_integrators(self, trim: np.ndarray) -> np.ndarray:
         """(N, 3) integrators that add the wind trim to the law's command: the thrust above hover and
@@ -271,6 +286,29 @@ class SwarmSimulator:
             active=self._all if active is None else np.ascontiguousarray(active, dtype=bool),
         )
         self._run_kernel(inputs)
+        if self.recovery is not None:
+            # the manager decides every decision period of each world's own clock (deterministic
+            # per episode, whatever the batch), not every control step
+            due = self.step_count % self.recovery.every == 0
+            due &= inputs.active
+            if due.any():
+                self.recovery.decide(due)
+
+    def request_waveoff(self, mask: np.ndarray) -> None:
+        """Wave off these drones at the next decision, if descending and above the commit height.
+
+        Args:
+            mask: (n_worlds, n_drones) bool.
+
+        Raises:
+            ValueError: for a mask of another shape; RuntimeError: without recovery.
+        """
+        if self.recovery is None:
+            raise RuntimeError("request_waveoff: expected a scenario with recovery enabled, got recovery off")
+        arr = np.asarray(mask, dtype=bool)
+        if arr.shape != self.phase.shape:
+            raise ValueError(f"mask: expected shape {self.phase.shape}, got {arr.shape}")
+        self.recovery.request_waveoff(arr)
 
     def _run_kernel(self, inputs: StepInputs) -> None:
         # The dispatcher types every argument on every call, and the bundles hold some forty
@@ -353,8 +391,21 @@ class SwarmSimulator:
                 whether it reached the scenario's ``max_time``.
         """
         return outcome_records(
-            self.status, self.failure, self.touchdown, self.truncated if truncated is None else truncated
+            self.status,
+            self.failure,
+            self.touchdown,
+            self.truncated if truncated is None else truncated,
+            recovery=self.recovery_record(),
         )
+
+    def recovery_record(self) -> RecoveryRecord | None:
+        """Every world's recovery record (``None`` without recovery): phases, clearances, wave-offs,
+        envelope verdicts, who was recovered within the budget and the makespan."""
+        if self.recovery is None:
+            return None
+        cfg = self.scenario.recovery
+        return RecoveryRecord.of(self.phase, self.t_cleared, self.waveoffs, self.envelope, self.status,
+                                 self.touchdown, cfg.budget_s, cfg.clearance, cfg.information)  # fmt: skip
 
     def outcomes(self, world: int = 0, truncated: bool | None = None) -> list[DroneOutcome]:
         """Per-drone outcome of one world, with the names used by ``metrics.json``."""

@@ -37,6 +37,7 @@ __all__ = [
     "leader_reference",
     "limit_and_integrate",
     "lqri_law",
+    "recovery_reference",
     "ride_deck",
 ]
 
@@ -138,6 +139,47 @@ def leader_reference(
     tau_inv = (1.0 - fp[F_FILTER_A]) / dt  # ~ 1 / tau, for the filter's rate
     sf = surface_below(pose, lx, ly)
     return lx, ly, z_in, sf[3], sf[4], (z_in - zf) * tau_inv
+
+
+@nb.njit(**_JIT)
+def recovery_reference(
+    pose: np.ndarray, t0: float, rec: np.ndarray, rp: np.ndarray, sink: float
+) -> tuple[float, float, float, float, float, float]:  # pragma: no cover - compiled
+    """A drone's reference under the recovery procedure (:mod:`swarm_env.swarm.recovery`).
+
+    Horizontally its station, a point fixed in deck coordinates (``rec``'s ``R_DX``, ``R_DY``),
+    moving with the deck; vertically a descent from ``R_Z_FROM`` starting at ``R_T_START``, at the
+    descent speed down to ``R_Z_GATE`` and at the final speed below it, never below the floor
+    ``R_Z_FLOOR`` (NaN: the deck at the station less the touchdown sink, which the reference then
+    follows down onto the deck). Holding, the start time never comes and the reference is ``R_Z_FROM``.
+
+    Args:
+        pose: the deck pose (16,) as the drone knows it, at the start of the step.
+        t0: time at the start of the step, s.
+        rec: the drone's row of ``WorldArrays.recovery`` (7,).
+        rp: ``StepParams.recovery``: descent speed, final speed, m/s.
+        sink: the touchdown sink below the deck, m.
+
+    Returns:
+        ``(rx, ry, rz, vrx, vry, vrz)``: the reference (m) and its velocity (m/s).
+    """
+    x, y, zd = deck_point(pose, rec[1], rec[2])
+    sf = surface_below(pose, x, y)
+    tau = max(0.0, t0 - rec[4])
+    v1, v2 = rp[0], rp[1]
+    z = rec[3] - v1 * tau
+    vz = -v1 if tau > 0.0 else 0.0
+    if z < rec[5]:
+        z = rec[5] - v2 * (tau - (rec[3] - rec[5]) / v1)
+        vz = -v2
+    floor = rec[6]
+    if floor != floor:  # NaN: down onto the deck
+        floor = zd - sink
+        if z <= floor:
+            return x, y, floor, sf[3], sf[4], sf[5]
+    elif z <= floor:
+        return x, y, floor, sf[3], sf[4], 0.0
+    return x, y, z, sf[3], sf[4], vz
 
 
 @nb.njit(**_JIT)

@@ -1,0 +1,218 @@
+"""The recovery procedure: hold-off, clearance, descent, touchdown and wave-off, as ships recover aircraft.
+
+With ``[recovery] enabled = true`` a drone does not start its final descent on the paper's fixed
+schedule. It flies to a **hold-off station** — above its slot at ``hold_height_m`` over the
+deck's *mean* height (the station follows the ship, not the heave), or ``hold_astern_m`` astern of
+that — and waits there until the **recovery manager** clears it. A cleared drone (from astern,
+after moving forward over its slot) descends at ``descent_speed_mps`` to ``final_height_m`` over
+the mean deck, then at ``final_speed_mps`` (a fast final segment, as Planck's ACE flies) onto the
+deck at its slot, which the reference follows from there down (the formation's touchdown sink
+below it). From first contact the land detector and spool-down of
+:mod:`swarm_env.swarm.touchdown` command it, as without recovery. A descent that exceeds a limit
+before the drone is committed (above ``commit_height_m`` over the deck) is **waved off**: the
+drone climbs back to its station and waits to be cleared again.
+
+The manager (:class:`swarm_env.swarm.recovery_manager.RecoveryManager`) runs in Python, vectorised over worlds, every
+``decision_period_s``; it writes per-drone arrays (:data:`N_RECOVERY` columns of
+``WorldArrays.recovery``) that the compiled step reads: each drone's station in deck coordinates,
+the altitude it starts a descent from, the descent's start time, the gate of the fast segment and
+the floor of its altitude reference. The step computes the reference from them every control
+step (``step_parts.recovery_reference``), so the descent is as smooth as the schedule's.
+
+**Clearance.** Drones are cleared one at a time per world in ``order``, at least ``spacing_s``
+apart: ``"tree"`` (the leader, then the formation's levels, by index: L, f1, f2, f3 ... f9),
+``"stern_first"`` (the slot farthest aft first, so that no drone descends ahead of one still
+holding nearer the hangar's wake... and no drone has landed ahead of the next), or ``"bow_first"``.
+A drone waved off keeps its place: it is next again once it is back at its station. Stations are a
+slot apart (7 m along the deck in the paper's tree) and descents vertical, so the drones' paths
+never come within the collision distance of each other; astern stations are half a slot's spacing
+behind the slots by default, midway between two columns. When a drone is cleared:
+
+* ``"schedule"`` — by the clock alone: the first at ``first_clearance_s`` (the paper's landing
+  command time), the others ``spacing_s`` apart (the paper's timing, one drone at a time);
+* ``"lull"`` — when its turn has come *and* the deck-history predictor
+  (:class:`swarm_env.swarm.deck_prediction.HistoryPredictor`, fitted online on the sensed deck)
+  predicts a quiescent period at its slot over the descent: quiescence index at most
+  ``quiescence_limit`` over the next ``descent_time_s`` (the Landing Period Designator's use of
+  an energy index to "identify quiescent periods to initiate aircraft descent", Ferrier et al.);
+* ``"oracle"`` — the same with the true future deck (``OraclePredictor``): an upper bound.
+
+**Wave-off** (every decision while descending, above the commit height): the sensed deck motion at
+the slot beyond ``waveoff_heave_rate_mps``, ``waveoff_roll_deg`` or ``waveoff_pitch_deg``; the
+drone more than ``waveoff_track_error_m`` horizontally off its station; with a predictor, the
+predicted quiescence over the rest of the descent above ``waveoff_quiescence``; or a learned
+policy's request (``SwarmSimulator.request_waveoff``).
+
+**Envelope.** At reset each world is classified GO / HOLD / NO_FLY from what the ship knows before
+the recovery (:func:`swarm_env.swarm.envelope_check.classify_worlds`); outside GO nothing is ever
+cleared: the swarm holds and the episode reports the no-go.
+
+**Budget.** The scenario's ``max_time`` follows ``budget_s`` (plus the touchdown dwell, so that a
+touchdown inside the budget is judged). A drone still holding at the end is *not recovered*: its
+status stays flying and its failure is ``TIMEOUT``, which is not a loss (losses are TIPPED,
+SLID_OFF, GEAR_FAIL, WATER, COLLISION); ``recovered`` is False for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_env import validation as v
+from swarm_env.errors import ConfigError
+from swarm_env.swarm.bundles import N_RECOVERY
+
+__all__ = [
+    "CLEARANCES", "HOLD_OFFS", "INFORMATION", "NOT_DESCENDING", "NO_GATE", "N_RECOVERY", "ORDERS", "R_DX", "R_DY",
+    "R_MODE", "R_T_START", "R_Z_FLOOR", "R_Z_FROM", "R_Z_GATE", "RecoveryConfig", "clearance_ranks",
+    "information_class",
+]  # fmt: skip
+
+HOLD_OFFS = ("above", "astern")
+ORDERS = ("tree", "stern_first", "bow_first")
+CLEARANCES = ("schedule", "lull", "oracle")
+#: The information each clearance mode uses (``summary.json``'s ``information``).
+INFORMATION = {"schedule": "schedule", "lull": "deck history", "oracle": "oracle"}
+#: Columns of ``WorldArrays.recovery``: 1 where the step tracks the recovery reference (else the
+#: formation's); the station in deck coordinates (m); the altitude a descent starts from (world z,
+#: m); the descent's start time (s; :data:`NOT_DESCENDING` while holding); the altitude where the
+#: fast final segment starts (m); the reference's floor (m; NaN: the deck at the station, less the
+#: touchdown sink).
+R_MODE, R_DX, R_DY, R_Z_FROM, R_T_START, R_Z_GATE, R_Z_FLOOR = range(N_RECOVERY)
+#: A start time that never comes: the reference holds at ``R_Z_FROM`` (kept finite for the step).
+NOT_DESCENDING = 1e30
+#: A gate never reached: the approach has no final segment.
+NO_GATE = -1e30
+
+
+def information_class(clearance: str) -> str:
+    """The information class of a clearance mode: ``"schedule"``, ``"deck history"`` or ``"oracle"``."""
+    return INFORMATION[v.one_of("clearance", clearance, CLEARANCES)]
+
+
+@dataclass(frozen=True)
+class RecoveryConfig:
+    """The recovery procedure (see the module docstring), scenario section ``[recovery]``.
+
+    Attributes:
+        enabled: fly the procedure (off: the paper's schedule, v0.1's step).
+        hold_off: where a drone holds: ``"above"`` its slot or ``"astern"`` of it.
+        hold_height_m: the hold-off stations' height over the deck's mean height, m.
+        hold_astern_m: with ``"astern"``, how far aft of its slot (deck x) a drone holds, m.
+        hold_stagger_m: every second drone in the clearance order holds this much higher, m.
+        order: the clearance order, one of :data:`ORDERS`.
+        spacing_s: least time between two clearances in a world, s.
+        first_clearance_s: ``"schedule"``: the first clearance's time, s (the paper's t_land).
+        descent_speed_mps: the descent from the hold to ``final_height_m``, m/s.
+        final_height_m: height over the mean deck where the fast final segment starts, m.
+        final_speed_mps: the final segment's speed, m/s.
+        commit_height_m: below this height over the deck at its pad a descending drone is committed
+            (no wave-off), m.
+        clearance: ``"schedule"``, ``"lull"`` or ``"oracle"``.
+        quiescence_limit: ``"lull"``/``"oracle"``: clear when the predicted quiescence index over the
+            descent is at most this (1: within the deck limits).
+        waveoff_quiescence: wave off a descent whose predicted quiescence over its rest exceeds this.
+        waveoff_heave_rate_mps: wave off when the sensed deck heave rate at the slot exceeds this, m/s.
+        waveoff_roll_deg, waveoff_pitch_deg: ... or the sensed deck roll or pitch, deg.
+        waveoff_track_error_m: ... or the drone's horizontal distance from its station, m.
+        arrive_tolerance_m: a drone is at its station within this distance (each axis), m.
+        budget_s: the recovery time budget of an episode, s; ``max_time`` follows it.
+        decision_period_s: the manager's decision period, s.
+    """
+
+    enabled: bool = False
+    hold_off: str = "above"
+    hold_height_m: float = 5.0
+    hold_astern_m: float = 3.5
+    hold_stagger_m: float = 2.0
+    order: str = "tree"
+    spacing_s: float = 4.0
+    first_clearance_s: float = 15.0
+    descent_speed_mps: float = 0.6
+    final_height_m: float = 1.0
+    final_speed_mps: float = 0.5
+    commit_height_m: float = 0.8
+    clearance: str = "schedule"
+    quiescence_limit: float = 1.0
+    waveoff_quiescence: float = 2.0
+    waveoff_heave_rate_mps: float = 1.5
+    waveoff_roll_deg: float = 5.0
+    waveoff_pitch_deg: float = 4.0
+    waveoff_track_error_m: float = 2.5
+    arrive_tolerance_m: float = 1.0
+    budget_s: float = 600.0
+    decision_period_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, (bool, np.bool_)):
+            raise ConfigError(f"enabled: expected true or false, got {self.enabled!r}")
+        v.one_of("hold_off", self.hold_off, HOLD_OFFS)
+        v.one_of("order", self.order, ORDERS)
+        v.one_of("clearance", self.clearance, CLEARANCES)
+        for name in ("hold_height_m", "descent_speed_mps", "final_speed_mps", "budget_s", "decision_period_s",
+                     "arrive_tolerance_m", "waveoff_heave_rate_mps", "waveoff_track_error_m", "quiescence_limit",
+                     "waveoff_quiescence"):  # fmt: skip
+            v.positive(name, getattr(self, name))
+        for name in (
+            "hold_astern_m",
+            "hold_stagger_m",
+            "spacing_s",
+            "first_clearance_s",
+            "final_height_m",
+            "commit_height_m",
+        ):
+            v.non_negative(name, getattr(self, name))
+        v.in_range("waveoff_roll_deg", self.waveoff_roll_deg, 0.0, 90.0)
+        v.in_range("waveoff_pitch_deg", self.waveoff_pitch_deg, 0.0, 90.0)
+        if self.hold_height_m <= max(self.final_height_m, self.commit_height_m):
+            raise ConfigError(
+                f"hold_height_m: expected a hold-off above the final segment ({self.final_height_m} m) and the "
+                f"commit height ({self.commit_height_m} m) over the deck, got {self.hold_height_m} "
+                "(a hold-off inside the deck's motion)"
+            )
+        if self.budget_s <= self.descent_time_s:
+            raise ConfigError(
+                f"budget_s: expected longer than one descent ({self.descent_time_s:g} s from the hold-off), "
+                f"got {self.budget_s}"
+            )
+        if self.decision_period_s > 1.0:
+            raise ConfigError(f"decision_period_s: expected at most 1 s, got {self.decision_period_s}")
+
+    @property
+    def descent_time_s(self) -> float:
+        """A descent's duration from the (lower) hold to the mean deck, s."""
+        return (self.hold_height_m - self.final_height_m) / self.descent_speed_mps + (
+            self.final_height_m / self.final_speed_mps
+        )
+
+    @property
+    def information(self) -> str:
+        """The information class of the clearance mode (:data:`INFORMATION`)."""
+        return INFORMATION[self.clearance]
+
+    @property
+    def params(self) -> np.ndarray:
+        """``StepParams.recovery``: descent speed and final-segment speed, m/s."""
+        return np.array([self.descent_speed_mps, self.final_speed_mps])
+
+
+def clearance_ranks(order: str, slots: np.ndarray) -> np.ndarray:
+    """(N,) each drone's place in the clearance order (0 first).
+
+    Args:
+        order: one of :data:`ORDERS`.
+        slots: (N, 2) the landing slots in deck coordinates (x forward), m.
+    """
+    n = slots.shape[0]
+    if order == "tree":
+        seq = np.arange(n)  # drones are numbered level by level (L; f1 f2; f3 ... f7; f8 f9)
+    elif order == "stern_first":
+        seq = np.argsort(slots[:, 0], kind="stable")
+    elif order == "bow_first":
+        seq = np.argsort(-slots[:, 0], kind="stable")
+    else:
+        raise ConfigError(f"order: expected one of {list(ORDERS)}, got {order!r}")
+    ranks = np.empty(n, dtype=np.int64)
+    ranks[seq] = np.arange(n)
+    return ranks

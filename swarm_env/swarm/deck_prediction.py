@@ -373,11 +373,11 @@ class HistoryPredictor(DeckPredictor):
         max_horizon_s: the longest forecast horizon, s.
         age_s: (6,) how old each sensed channel is when observed, s; ``None``: from the scenario
             at :meth:`reset` (one control step plus the deck sensing's delays; 0 without deck sensing).
-        noise_std: (6,) the white noise on each sensed channel (m, rad, m/s, rad/s); ``None``: the
-            scenario's deck sensing (0 without it). Its variance, times the weight of the data, is
-            added to the normal matrix's diagonal — the expected effect of that noise on the
-            regressors — so a model fitted on the clean warm-up history does not amplify the
-            noise of the sensed samples that follow.
+        noise_std: (6,) the error on each sensed channel (m, rad, m/s, rad/s); ``None``: the
+            scenario's deck sensing, white noise and initial bias (0 without it). Its variance,
+            times the weight of the data, is added to the normal matrix's diagonal (the expected
+            effect of that noise on the regressors), so that a model fitted on the clean warm-up
+            history does not amplify the errors of the sensed samples that follow.
     """
 
     information = INFORMATION["history"]
@@ -600,7 +600,10 @@ def _sensing_age(sim: SwarmSimulator) -> np.ndarray:
 
 
 def _sensing_noise(sim: SwarmSimulator) -> np.ndarray:
-    """(6,) the white noise std of each sensed channel (0 without deck sensing)."""
+    """(6,) the error of each sensed channel the fit should not trust, RMS: the white noise and the
+    initial bias together (0 without deck sensing). A bias that wanders over tens of seconds is not
+    white, but to an AR fitted on the clean warm-up it is a perturbation off the motion's subspace,
+    which an unregularised fit amplifies (sea state 3's roll, 0.16 deg RMS, under a 0.2 deg bias)."""
     sensing = sim.scenario.deck_sensing
     if not sensing.enabled:
         return np.zeros(len(CHANNELS))
@@ -610,9 +613,13 @@ def _sensing_noise(sim: SwarmSimulator) -> np.ndarray:
             return float(values)
         return float(values[i] if len(values) > i else values[0])
 
-    pos, vel = sensing.position.noise_std, sensing.velocity.noise_std
-    att, rate = sensing.attitude.noise_std, sensing.rates.noise_std
-    return np.array([pick(pos, 2), pick(att, 0), pick(att, 1), pick(vel, 2), pick(rate, 0), pick(rate, 1)])
+    out = np.zeros(len(CHANNELS))
+    for field in ("noise_std", "initial_bias_std"):
+        pos, vel = getattr(sensing.position, field), getattr(sensing.velocity, field)
+        att, rate = getattr(sensing.attitude, field), getattr(sensing.rates, field)
+        picked = [pick(pos, 2), pick(att, 0), pick(att, 1), pick(vel, 2), pick(rate, 0), pick(rate, 1)]
+        out += np.square(picked)
+    return np.sqrt(out)
 
 
 def make_predictor(kind: str, sim: SwarmSimulator, decision_period_s: float = 0.1, **options: Any) -> DeckPredictor:

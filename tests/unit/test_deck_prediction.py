@@ -211,3 +211,21 @@ def test_bad_input_is_one_line(sinusoid_sim: SwarmSimulator) -> None:
         HistoryPredictor(5, DECISION).reset(sim)
     for message in ("kind", "horizons_s", "points_deck_xy"):
         assert "\n" not in message
+
+
+def test_sensed_history_forecasts_stay_bounded() -> None:
+    # sea_state_4's rtk deck sensing (0.2 deg attitude bias, 0.05 m/s velocity noise): the fit on the
+    # clean warm-up must not amplify the sensed samples' errors (unregularised, 10 s forecasts ran
+    # to 5x the signal's std in sea state 3)
+    sim = SwarmSimulator("sea_state_4", 4, seed=2)
+    history = make_predictor("history", sim, DECISION)
+    oracle = make_predictor("oracle", sim, DECISION)
+    assert history.noise_std[1] > math.radians(0.19)  # the attitude bias counts
+    errors, truth = [], []
+    for _ in range(4):
+        _advance(sim, 5.0, history, oracle)
+        fh, fo = history.forecast(POINTS, [1.0, 10.0]), oracle.forecast(POINTS, [1.0, 10.0])
+        errors.append(fh[..., 2:] - fo[..., 2:])
+        truth.append(fo[..., 2:])
+    rms = np.sqrt(np.mean(np.square(errors), axis=(0, 1, 2, 3)))
+    assert np.all(rms < 1.5 * np.std(truth, axis=(0, 1, 2, 3))), rms

@@ -65,7 +65,7 @@ def _cli(argv: list[str]) -> int:
         return main(argv)
 
 
-def test_sweep_end_to_end_interrupted_and_resumed(ray_local, tmp_path, one_torch_thread) -> None:
+def test_sweep_end_to_end_interrupted_and_resumed(ray_local, tmp_path, one_torch_thread, capfd) -> None:
     config_file = tmp_path / "sweep.toml"
     config_file.write_text(SWEEP)
     out = tmp_path / "sweep"
@@ -75,7 +75,11 @@ def test_sweep_end_to_end_interrupted_and_resumed(ray_local, tmp_path, one_torch
     assert first.remaining == 1 and first.planned == 2  # the second was not started: interrupted
     kept = (out / "trials" / "trial_00000" / "learning_curve.csv").read_bytes()
 
+    capfd.readouterr()
     assert _cli(["sweep", "--resume", "--out", str(out), "--quiet"]) == 0
+    shown = capfd.readouterr()
+    for mark in ("╭", "Trial status", "View detailed results", "Training started", "Training finished"):
+        assert mark not in shown.out + shown.err, mark  # --quiet: none of Tune's box or its progress lines
     with (out / "sweep.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [r["trial"] for r in rows] == ["trial_00000", "trial_00001"]

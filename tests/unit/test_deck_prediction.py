@@ -218,7 +218,8 @@ def test_sensed_history_forecasts_stay_bounded() -> None:
     # clean warm-up must not amplify the sensed samples' errors (unregularised, 10 s forecasts ran
     # to 5x the signal's std in sea state 3)
     sim = SwarmSimulator("sea_state_4", 4, seed=2)
-    history = make_predictor("history", sim, DECISION)
+    history = HistoryPredictor(sim.n_worlds, DECISION)
+    history.reset(sim)
     oracle = make_predictor("oracle", sim, DECISION)
     assert history.noise_std[1] > math.radians(0.19)  # the attitude bias counts
     errors, truth = [], []

@@ -10,6 +10,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 
 from baselines.runs import EXIT_OK
@@ -46,6 +47,12 @@ def run_rllib_from_args(args: argparse.Namespace, prog: str) -> int:
         print(f"{prog}: {message}", file=sys.stderr)
 
     out = args.out
-    train_rllib(cfg, rl, out, overwrite=args.overwrite, progress=args.progress and sys.stderr.isatty(), log=note)
+    try:
+        train_rllib(cfg, rl, out, overwrite=args.overwrite, progress=args.progress and sys.stderr.isatty(), log=note)
+    finally:
+        # The command ends here, its files written and Ray shut down. Python's last collections at exit
+        # then walk torch's, Ray's and RLlib's object graphs (seconds on a loaded machine, measured 2.9-6.4 s
+        # after Ctrl-C); frozen objects are left to the process's end instead.
+        gc.freeze()
     print(f"wrote {out}/config.json, {out}/policy.npz, {out}/checkpoint, {out}/learning_curve.csv")
     return EXIT_OK

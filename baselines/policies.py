@@ -19,6 +19,7 @@ directories you trust.
 from __future__ import annotations
 
 import abc
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -38,10 +39,12 @@ from swarm_env.rl.actions import N_ACTIONS, ActionConfig
 from swarm_env.rl.observations import OBS_DIM
 from swarm_env.rl.task import TaskConfig
 from swarm_env.swarm.lqri import LAWS
-from swarm_env.swarm.scenario import ScenarioConfig
+from swarm_env.swarm.recovery import CLEARANCES, information_class
+from swarm_env.swarm.scenario import ScenarioConfig, make_scenario
 
 __all__ = [
     "ALGOS",
+    "CLEARANCE_SUFFIXES",
     "CONFIG_KEYS",
     "LQRI_SPECS",
     "LQRIPolicy",
@@ -50,12 +53,35 @@ __all__ = [
     "check_model_file",
     "load_model",
     "load_vecnormalize",
+    "lqri_spec",
     "read_model_config",
     "recorded_airframe",
 ]
 
 #: Spec strings of the LQR-I baselines, by law.
 LQRI_SPECS = {"lqri-paper": "paper", "lqri-tracking": "tracking"}
+#: The suffixes of an LQR-I spec that select the recovery procedure's clearance mode
+#: (``lqri-tracking+lull``): the evaluation flies the scenario with ``[recovery]`` on and that
+#: ``clearance`` (:mod:`swarm_env.swarm.recovery`); ``summary.json`` says the information it uses.
+CLEARANCE_SUFFIXES = {"+schedule": "schedule", "+lull": "lull", "+oracle": "oracle"}
+
+
+def lqri_spec(spec: str) -> tuple[str, str | None] | None:
+    """``(law, clearance)`` of an LQR-I spec with or without a clearance suffix, else None.
+
+    ``"lqri-tracking+lull"`` gives ``("tracking", "lull")``, ``"lqri-paper"`` ``("paper", None)``.
+    """
+    base, plus, suffix = spec.partition("+")
+    if base not in LQRI_SPECS:
+        return None
+    if not plus:
+        return LQRI_SPECS[base], None
+    clearance = CLEARANCE_SUFFIXES.get(plus + suffix)
+    if clearance is None:
+        raise ValueError(
+            f"policy {spec!r}: expected a clearance suffix one of {list(CLEARANCE_SUFFIXES)}, got {plus + suffix!r}"
+        )
+    return LQRI_SPECS[base], clearance
 
 
 class Policy(abc.ABC):
@@ -136,15 +162,20 @@ class LQRIPolicy(Policy):
 
     Args:
         law: ``"paper"`` (eq. 13, absolute-state feedback) or ``"tracking"``.
-        name: display name; default ``lqri-<law>``.
+        name: display name; default ``lqri-<law>`` (with ``+<clearance>``).
+        clearance: fly the scenario's recovery procedure with this clearance mode (``"schedule"``,
+            ``"lull"``: cleared by the deck-history predictor's quiescent period, ``"oracle"``: by the
+            true future deck), turning recovery on; ``None``: the scenario as it is.
 
     Raises:
-        ConfigError: for an unknown law.
+        ConfigError: for an unknown law or clearance mode.
     """
 
-    def __init__(self, law: str = "paper", *, name: str | None = None) -> None:
+    def __init__(self, law: str = "paper", *, name: str | None = None, clearance: str | None = None) -> None:
         self.baseline = v.one_of("law", law, LAWS)
-        self.name = f"lqri-{self.baseline}" if name is None else str(name)
+        self.clearance = None if clearance is None else v.one_of("clearance", clearance, CLEARANCES)
+        default = f"lqri-{self.baseline}" + ("" if clearance is None else f"+{clearance}")
+        self.name = default if name is None else str(name)
         self.action_mode = "residual"
         self.action_repeat = 1
         self.needs_observations = False
@@ -159,9 +190,20 @@ class LQRIPolicy(Policy):
             self._zeros.setflags(write=False)
         return self._zeros
 
+    def task_config(self, scenario: ScenarioConfig | str) -> TaskConfig:
+        """See :meth:`Policy.task_config`; with a clearance mode, the scenario's recovery on in that mode."""
+        if self.clearance is not None:
+            sc = make_scenario(scenario)
+            scenario = sc.replace(recovery=dataclasses.replace(sc.recovery, enabled=True, clearance=self.clearance))
+        return super().task_config(scenario)
+
     def describe(self) -> dict[str, Any]:
-        """See :meth:`Policy.describe`."""
-        return {**super().describe(), "kind": "lqri"}
+        """See :meth:`Policy.describe`; with a clearance mode, it and its information class."""
+        info = {**super().describe(), "kind": "lqri"}
+        if self.clearance is not None:
+            info["clearance"] = self.clearance
+            info["information"] = information_class(self.clearance)
+        return info
 
 
 class SB3Policy(Policy):

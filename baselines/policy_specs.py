@@ -2,7 +2,10 @@
 
 :func:`resolve_policy` takes
 
-* ``lqri-paper``, ``lqri-tracking``: the LQR-I baselines (zero residual);
+* ``lqri-paper``, ``lqri-tracking``: the LQR-I baselines (zero residual); with a suffix ``+schedule``,
+  ``+lull`` or ``+oracle`` (``lqri-tracking+lull``) they fly the scenario's recovery procedure with
+  that clearance mode (recovery turned on; :mod:`swarm_env.swarm.recovery`), and ``summary.json``
+  states the information each uses (``"schedule"``, ``"deck history"``, ``"oracle"``);
 * the path of a directory holding a trained model (:class:`~baselines.policies.SB3Policy`, or
   :class:`~baselines.rllib_policy.RLlibPolicy` when its ``config.json`` says ``"algo": "rllib-ppo"``);
 * the path of a ``.onnx`` file written by ``swarm-land export`` (:class:`~baselines.onnx_policy.ONNXPolicy`);
@@ -27,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from baselines.onnx_policy import ONNXPolicy
-from baselines.policies import LQRI_SPECS, LQRIPolicy, Policy, SB3Policy
+from baselines.policies import LQRI_SPECS, LQRIPolicy, Policy, SB3Policy, lqri_spec
 from baselines.rllib_policy import RLlibPolicy, is_rllib_dir
 from swarm_env.errors import ConfigError
 
@@ -94,8 +97,9 @@ def resolve_policy(spec: str) -> Policy:
     """
     if not isinstance(spec, str) or not spec:
         raise ValueError(f"policy: expected a non-empty string, got {spec!r}")
-    if spec in LQRI_SPECS:
-        return LQRIPolicy(LQRI_SPECS[spec], name=spec)
+    lqri = lqri_spec(spec)
+    if lqri is not None:
+        return LQRIPolicy(lqri[0], name=spec, clearance=lqri[1])
     prefix = _prefix_of(spec)
     if prefix is not None:
         resolver = _resolver(prefix)

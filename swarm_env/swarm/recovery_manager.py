@@ -13,6 +13,8 @@ import numba as nb
 import numpy as np
 
 from swarm_env.physics.deck import deck_point, surface_below
+from swarm_env.swarm.deck_prediction import make_predictor
+from swarm_env.swarm.envelope_check import classify_worlds
 from swarm_env.swarm.outcomes import Phase, Status
 from swarm_env.swarm.recovery import (
     NO_GATE,
@@ -30,19 +32,9 @@ from swarm_env.swarm.recovery import (
 __all__ = ["RecoveryManager"]
 
 
-def _all_go_placeholder(n_worlds: int) -> np.ndarray:
-    """PLACEHOLDER until H1's ``envelope_check.classify_worlds`` lands: every world in envelope (GO)."""
-    return np.zeros(n_worlds, dtype=np.int8)
-
-
 def _classify(sim: Any, idx: np.ndarray) -> np.ndarray:
     """(len(idx),) int8 envelope verdicts (GO 0, HOLD 1, NO_FLY 2) of the worlds just reset."""
-    try:
-        from swarm_env.swarm.envelope_check import classify_worlds
-    except ImportError:  # pragma: no cover - the placeholder while H1's module is not there
-        return _all_go_placeholder(len(idx))
-    verdict = np.asarray(classify_worlds(sim.scenario, sim).verdict, dtype=np.int8)
-    return verdict[idx]
+    return np.asarray(classify_worlds(sim.scenario, sim, worlds=idx).verdict, dtype=np.int8)
 
 
 class RecoveryManager:
@@ -82,8 +74,6 @@ class RecoveryManager:
         ])  # fmt: skip
         self._no_quiescence = np.zeros((w, n))
         if cfg.clearance != "schedule":
-            from swarm_env.swarm.deck_prediction import make_predictor
-
             kind = "history" if cfg.clearance == "lull" else "oracle"
             self.predictor = make_predictor(kind, sim, cfg.decision_period_s)
 
@@ -106,7 +96,7 @@ class RecoveryManager:
         rec[idx, :, R_Z_FLOOR] = self.z_hold
         sim.envelope[idx] = _classify(sim, idx)
         if self.predictor is not None:
-            self.predictor.reset(sim)
+            self.predictor.reset(sim, worlds=idx)
 
     def request_waveoff(self, mask: np.ndarray) -> None:
         """Wave off these drones at the next decision (if descending and not yet committed)."""

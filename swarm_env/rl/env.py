@@ -103,7 +103,7 @@ class SwarmLandingEnv(ParallelEnv):
         With the recovery procedure on, the observation is ``Box(-10, 10, (58,), float32)``: the 37
         features above, then the recovery's (the deck forecast from the predictor the manager clears
         drones with, or under ``clearance = "schedule"`` a history predictor of the env's own on the
-        sensed deck; refreshed every decision period, 0.1 s; ``swarm_env.rl.observations.RecoveryObserver``):
+        sensed deck; recomputed every 0.5 s; ``swarm_env.rl.observations.RecoveryObserver``):
 
         | index | name | scale | quantity |
         |---|---|---|---|

@@ -27,7 +27,7 @@ from swarm_env.swarm.step_parts import formation_reference
 
 __all__ = [
     "OBS_DIM", "OBS_FEATURES", "OBS_LIMIT", "PHASE_LABELS", "RECOVERY_FEATURES", "RECOVERY_HORIZONS_S",
-    "RECOVERY_OBS_DIM", "RecoveryObserver", "observe_into", "recovery_enabled",
+    "RECOVERY_OBS_DIM", "RECOVERY_REFRESH_S", "RecoveryObserver", "observe_into", "recovery_enabled",
 ]  # fmt: skip
 
 #: (name, scale, meaning) of each observation index; the value is ``quantity / scale``.
@@ -208,6 +208,11 @@ def observation_scales() -> np.ndarray:
 # --------------------------------------------------------------- the recovery procedure's features
 #: Horizons of the deck forecast in the recovery observations, s (a descent from the hold takes ~8 s).
 RECOVERY_HORIZONS_S = (1.0, 3.0, 5.0)
+#: How often the recovery observations' forecast and quiescence index are recomputed, s: a forecast and a
+#: quiescence index of the history predictor cost ~0.3 ms for ten slots, ~40 % of a control step if
+#: recomputed every decision period (0.1 s); every 0.5 s they cost a few per cent, and the forecast
+#: they hold is at most that old (the predictor itself still takes in the deck every decision period).
+RECOVERY_REFRESH_S = 0.5
 #: The recovery procedure's phases, in code order (:class:`~swarm_env.swarm.outcomes.Phase`).
 PHASE_LABELS = ("approach", "holding", "cleared", "descending", "waved_off", "landed", "failed")
 _FORECAST = (("heave", 2.0, "m"), ("heave_rate", 2.0, "m/s"), ("roll", 0.1, "rad"), ("pitch", 0.1, "rad"))
@@ -242,9 +247,10 @@ class RecoveryObserver:
     drones with (``clearance = "lull"``: the sensed deck history; ``"oracle"``: the true future deck,
     and the observations then carry the oracle's information too); under ``"schedule"`` the observer
     runs its own :class:`~swarm_env.swarm.deck_prediction.HistoryPredictor` on the sensed deck, so a
-    drone is told nothing it could not know. Both are refreshed every decision period
-    (``RecoveryConfig.decision_period_s``, 0.1 s), as the manager decides, not every control step;
-    the phase and the envelope verdict are read every step.
+    drone is told nothing it could not know. The own predictor takes in the deck every decision period
+    (``RecoveryConfig.decision_period_s``, 0.1 s), as the manager's does; the forecast and the
+    quiescence index are recomputed every :data:`RECOVERY_REFRESH_S` (0.5 s) of each world's clock
+    and at reset; the phase is read every step, the envelope verdict at each refresh.
 
     Args:
         sim: a :class:`~swarm_env.swarm.simulator.SwarmSimulator` whose scenario has recovery on.
@@ -263,48 +269,49 @@ class RecoveryObserver:
         else:
             self.predictor = manager.predictor
         self.every = int(manager.every)
+        self.refresh_every = self.every * max(1, round(RECOVERY_REFRESH_S / cfg.decision_period_s))
         self.slots = np.ascontiguousarray(sim.slots[:, :2], dtype=np.float64)
         limit = float(getattr(self.predictor, "max_horizon_s", 12.0))
         self.horizons = np.array([h for h in RECOVERY_HORIZONS_S if h <= limit] or [limit])
         self.window_s = min(float(getattr(cfg, "descent_time_s", 8.0)), limit)
         w, n = sim.n_worlds, sim.n_drones
-        self.deck = np.zeros((w, n, RECOVERY_OBS_DIM - _N_PHASES - 1))  # forecast and quiescence, scaled
+        # the features of every world, kept between steps: the forecast part is rewritten at the
+        # decision period, the phase part every step (a row of the identity per phase code)
+        self._out = np.zeros((w, n, RECOVERY_OBS_DIM), dtype=np.float32)
+        self._eye = np.eye(_N_PHASES, dtype=np.float32)
 
     def reset(self, sim: Any, worlds: np.ndarray) -> None:
         """After ``sim.reset`` of ``worlds`` (indices): start the own predictor over, refresh the forecast."""
         if self.own_predictor:
             self.predictor.reset(sim, worlds)
-        self._refresh(worlds)
+        self._refresh(sim, worlds)
 
     def after_step(self, sim: Any) -> None:
-        """After each control step: at the decision period, feed the own predictor and refresh the forecast."""
-        due = sim.step_count % self.every == 0
-        if not due.any():
-            return
-        if self.own_predictor:
+        """After each control step: feed the own predictor at the decision period, refresh the forecast at
+        :data:`RECOVERY_REFRESH_S`."""
+        steps = sim.step_count
+        if self.own_predictor and np.any(steps % self.every == 0):
             self.predictor.observe(sim)
-        self._refresh(np.flatnonzero(due))
+        due = steps % self.refresh_every == 0
+        if due.any():
+            self._refresh(sim, np.flatnonzero(due))
 
-    def _refresh(self, worlds: np.ndarray) -> None:
+    def _refresh(self, sim: Any, worlds: np.ndarray) -> None:
         fc = np.asarray(self.predictor.forecast(self.slots, self.horizons))  # (W, N, H, 4)
         q = np.asarray(self.predictor.quiescence(self.slots, self.window_s))  # (W, N)
         w, n = fc.shape[:2]
-        deck = np.concatenate([fc.reshape(w, n, -1), q[..., None]], axis=-1)
-        self.deck[worlds] = deck[worlds]
+        deck = np.concatenate([fc.reshape(w, n, -1), q[..., None]], axis=-1)[worlds]
+        deck *= _RECOVERY_SCALES[_N_PHASES:-1]
+        np.nan_to_num(deck, copy=False, nan=0.0, posinf=OBS_LIMIT, neginf=-OBS_LIMIT)
+        self._out[worlds, :, _N_PHASES:-1] = np.clip(deck, -OBS_LIMIT, OBS_LIMIT)
+        self._out[worlds, :, -1] = (np.asarray(sim.envelope)[worlds] == 0)[:, None]
 
     def features(self, sim: Any) -> np.ndarray:
-        """(W, N, RECOVERY_OBS_DIM) float32: scaled as :data:`RECOVERY_FEATURES`, clipped to
-        [-OBS_LIMIT, OBS_LIMIT], NaN as 0 (as the other features)."""
-        w, n = self.deck.shape[:2]
-        out = np.zeros((w, n, RECOVERY_OBS_DIM))
-        phase = np.clip(np.asarray(sim.phase, dtype=np.int64), 0, _N_PHASES - 1)
-        np.put_along_axis(out[..., :_N_PHASES], phase[..., None], 1.0, axis=-1)
-        k = _N_PHASES + self.deck.shape[-1]
-        out[..., _N_PHASES:k] = self.deck
-        out[..., k] = (np.asarray(sim.envelope) == 0)[:, None]
-        out *= _RECOVERY_SCALES
-        np.nan_to_num(out, copy=False, nan=0.0, posinf=OBS_LIMIT, neginf=-OBS_LIMIT)
-        return np.clip(out, -OBS_LIMIT, OBS_LIMIT).astype(np.float32)
+        """(W, N, RECOVERY_OBS_DIM) float32, scaled as :data:`RECOVERY_FEATURES`, clipped to
+        [-OBS_LIMIT, OBS_LIMIT], NaN as 0 (as the other features): the observer's own buffer, which the
+        next call overwrites (the envs copy it into their observations)."""
+        self._out[..., :_N_PHASES] = self._eye[np.asarray(sim.phase)]
+        return self._out
 
     def phase_labels(self, sim: Any, world: int) -> list[str]:
         """Each drone's phase label in ``world`` (``infos[agent]["phase"]``)."""

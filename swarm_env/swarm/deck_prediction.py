@@ -55,7 +55,7 @@ predicted deck motion over the next ``window_s`` against the deck limits. Here, 
 
     Q = max( rms(roll)/roll_limit, rms(pitch)/pitch_limit, rms(heave rate)/heave_rate_limit ),
 
-the RMS taken over the forecast at ``step_s`` spacing over ``(0, window_s]``, with the STANAG 4154
+the RMS taken over the forecast at ``step_s`` spacing (1 s) over ``(0, window_s]``, with the STANAG 4154
 limits (RMS roll 2.5 deg, RMS pitch 1.5 deg, RMS heave velocity 1.0 m/s; :class:`DeckMotionLimits`).
 ``Q <= 1``: the deck is predicted to stay within every limit over the window (quiet); the square of
 each ratio is the motion's energy over the window normalised by the limit's.
@@ -71,6 +71,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from swarm_env import validation as v
@@ -153,20 +154,39 @@ def point_motion(channels: np.ndarray, mean: np.ndarray, points: np.ndarray, cen
     Returns:
         (W, N, H, 4): :data:`FORECAST_NAMES` (heave about the resting deck's height at the point).
     """
-    x = points[None, :, None, 0] - centre[0]  # (1, N, 1)
-    y = points[None, :, None, 1] - centre[1]
-    z = -centre[2]
-    c = channels[:, None]  # (W, 1, H, 6)
-    r, p, q, rr = c[..., 1], c[..., 2], c[..., 5], c[..., 4]
-    cr, sr, cp, sp = np.cos(r), np.sin(r), np.cos(p), np.sin(p)
     out = np.empty((channels.shape[0], points.shape[0], channels.shape[1], 4))
-    mr, mp = mean[:, None, None, 1], mean[:, None, None, 2]
-    rest = mean[:, None, None, 0] - np.sin(mp) * x + np.cos(mp) * np.sin(mr) * y + np.cos(mp) * np.cos(mr) * z
-    out[..., 0] = c[..., 0] - sp * x + cp * sr * y + cp * cr * z - rest
-    out[..., 1] = c[..., 3] - cp * q * x + (cp * cr * rr - sp * sr * q) * y - (sp * cr * q + cp * sr * rr) * z
-    out[..., 2] = r
-    out[..., 3] = p
+    _point_motion(
+        np.ascontiguousarray(channels, dtype=np.float64),
+        np.ascontiguousarray(mean, dtype=np.float64),
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(centre, dtype=np.float64),
+        out,
+    )
     return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _point_motion(
+    channels: np.ndarray, mean: np.ndarray, points: np.ndarray, centre: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    z = -centre[2]
+    for w in range(channels.shape[0]):
+        mr, mp = mean[w, 1], mean[w, 2]
+        smp, cmp_, smr, cmr = math.sin(mp), math.cos(mp), math.sin(mr), math.cos(mr)
+        for h in range(channels.shape[1]):
+            r, p = channels[w, h, 1], channels[w, h, 2]
+            rr, q = channels[w, h, 4], channels[w, h, 5]
+            cr, sr, cp, sp = math.cos(r), math.sin(r), math.cos(p), math.sin(p)
+            for n in range(points.shape[0]):
+                x = points[n, 0] - centre[0]
+                y = points[n, 1] - centre[1]
+                rest = mean[w, 0] - smp * x + cmp_ * smr * y + cmp_ * cmr * z
+                out[w, n, h, 0] = channels[w, h, 0] - sp * x + cp * sr * y + cp * cr * z - rest
+                out[w, n, h, 1] = (
+                    channels[w, h, 3] - cp * q * x + (cp * cr * rr - sp * sr * q) * y - (sp * cr * q + cp * sr * rr) * z
+                )
+                out[w, n, h, 2] = r
+                out[w, n, h, 3] = p
 
 
 def deck_motion_at(sim: SwarmSimulator, offsets_s: np.ndarray, worlds: np.ndarray | None = None) -> np.ndarray:
@@ -296,7 +316,7 @@ class DeckPredictor:
         return point_motion(self._channels(h), self._mean(), p, np.zeros(3))
 
     def quiescence(
-        self, points_deck_xy: Any, window_s: float, *, step_s: float = 0.5, limits: DeckMotionLimits | None = None
+        self, points_deck_xy: Any, window_s: float, *, step_s: float = 1.0, limits: DeckMotionLimits | None = None
     ) -> np.ndarray:
         """The quiescence index over the next ``window_s`` at each point (see the module docstring).
 
@@ -390,7 +410,7 @@ class HistoryPredictor(DeckPredictor):
         order: int = 20,
         sample_period_s: float = 0.5,
         memory_s: float = 120.0,
-        refit_period_s: float = 5.0,
+        refit_period_s: float = 30.0,
         warmup_s: float = 300.0,
         ridge: float | None = None,
         max_horizon_s: float = 12.0,
@@ -507,8 +527,7 @@ class HistoryPredictor(DeckPredictor):
         z = np.empty((self.n_worlds, len(CHANNELS), self.order + 2))
         z[..., : self.order + 1] = self._regressor(self._ring, self._head - self.lag)
         z[..., self.order + 1] = self._ring[:, self._head, :]
-        self._normal *= self.forgetting
-        self._normal += z[..., :, None] * z[..., None, :]
+        _update_normal(self._normal, z, self.forgetting)
         if (self._calls // self.lag) % self.refit_every == 0:
             self._refit(None)
 
@@ -531,21 +550,12 @@ class HistoryPredictor(DeckPredictor):
 
     # ---------------------------------------------------------------- forecast
     def _channels(self, horizons: np.ndarray) -> np.ndarray:
-        dp, lag = self.decision_period_s, self.lag
-        tau = horizons[None, :] + self.age_s[:, None]  # (C, H) from the sample's time
-        k_lo = np.floor(tau / dp + 1e-9).astype(np.int64)
-        frac = np.clip(tau / dp - k_lo, 0.0, 1.0)
-        out = np.zeros((self.n_worlds, horizons.size, len(CHANNELS)))
-        for k, weight in ((k_lo, 1.0 - frac), (k_lo + 1, frac)):
-            m = -(-k // lag)  # ceil(k / L): samples to iterate
-            anchor = self._head - (m * lag - k)  # the anchor, decision periods back
-            # (C, H, p) ring indices of the regressors, then (W, C, H, p) values
-            ring_idx = (anchor[..., None] - lag * np.arange(self.order)) % self.ring_length
-            chan = np.arange(len(CHANNELS))[:, None, None]
-            x = self._ring[:, ring_idx, chan]  # (W, C, H, p)
-            gains = self._gains[:, chan[..., 0], m, :]  # (W, C, H, p + 1)
-            value = np.einsum("wchp,wchp->wch", x, gains[..., : self.order]) + gains[..., self.order]
-            out += np.moveaxis(value * weight[None], 1, 2)
+        # horizons from the sample's time, on the decision grid (the nearest point: with rtk's 0.06 s
+        # age, 0.04 s of timing, against the sensing's own errors)
+        tau = horizons[None, :] + self.age_s[:, None]  # (C, H)
+        k = np.rint(tau / self.decision_period_s).astype(np.int64)
+        out = np.empty((self.n_worlds, horizons.size, len(CHANNELS)))
+        _forecast_channels(self._ring, self._head, self._gains, k, self.lag, self.order, out)
         return out + self._offset[:, None, :]
 
     def _mean(self) -> np.ndarray:
@@ -562,18 +572,63 @@ def _multistep_gains(coef: np.ndarray, steps: int) -> np.ndarray:
     The iterated AR forecast written on the known samples: ``G_m = Σ_j a_j G_{m-j} + c e_const``, with
     ``G_k = e_{-k}`` (the known sample x[n+k]) for ``k <= 0``.
     """
-    lead = coef.shape[:-1]
-    p = coef.shape[-1] - 1
-    table = np.zeros((*lead, p + steps, p + 1))  # G_k at index k + p - 1, k = -(p-1) .. steps
-    for k in range(-(p - 1), 1):
-        table[..., k + p - 1, -k] = 1.0
-    reverse = coef[..., p - 1 :: -1] if p > 0 else coef[..., :0]  # a_p .. a_1
-    for m in range(1, steps + 1):
-        window = table[..., m - 1 : m + p - 1, :]  # G_{m-p} .. G_{m-1}
-        g = np.einsum("...j,...jk->...k", reverse, window)
-        g[..., p] += coef[..., p]
-        table[..., m + p - 1, :] = g
-    return table[..., p - 1 :, :]
+    flat = np.ascontiguousarray(coef.reshape(-1, coef.shape[-1]))
+    out = np.empty((flat.shape[0], steps + 1, coef.shape[-1]))
+    _gains_kernel(flat, steps, out)
+    return out.reshape(*coef.shape[:-1], steps + 1, coef.shape[-1])
+
+
+@nb.njit(cache=True, nogil=True)
+def _gains_kernel(coef: np.ndarray, steps: int, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    q = coef.shape[1]
+    p = q - 1
+    table = np.zeros((p + steps, q))  # G_k at row k + p - 1, k = -(p-1) .. steps
+    for b in range(coef.shape[0]):
+        table[:] = 0.0
+        for k in range(p):
+            table[k, p - 1 - k] = 1.0
+        for m in range(1, steps + 1):
+            row = m + p - 1
+            for col in range(q):
+                acc = 0.0
+                for j in range(1, p + 1):
+                    acc += coef[b, j - 1] * table[row - j, col]
+                table[row, col] = acc
+            table[row, p] += coef[b, p]
+        out[b] = table[p - 1 :]
+
+
+@nb.njit(cache=True, nogil=True)
+def _update_normal(normal: np.ndarray, z: np.ndarray, forgetting: float) -> None:  # pragma: no cover
+    """``normal = λ normal + z zᵀ`` per world and channel, in place: (W, C, q, q), z (W, C, q)."""
+    for w in range(normal.shape[0]):
+        for c in range(normal.shape[1]):
+            for i in range(normal.shape[2]):
+                zi = z[w, c, i]
+                for j in range(normal.shape[3]):
+                    normal[w, c, i, j] = forgetting * normal[w, c, i, j] + zi * z[w, c, j]
+
+
+@nb.njit(cache=True, nogil=True)
+def _forecast_channels(
+    ring: np.ndarray, head: int, gains: np.ndarray, k: np.ndarray, lag: int, order: int, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """out (W, H, C): G_m · (x[anchor], x[anchor - L], ..., 1) for k[c, h] decision periods ahead,
+    ``m = ceil(k/L)`` samples from the anchor ``m L - k`` periods back; ring (W, R, C), gains (W, C, M, p + 1)."""
+    n_ring = ring.shape[1]
+    for w in range(ring.shape[0]):
+        for c in range(ring.shape[2]):
+            for h in range(k.shape[1]):
+                kk = k[c, h]
+                m = (kk + lag - 1) // lag
+                anchor = head - (m * lag - kk)
+                acc = gains[w, c, m, order]
+                for i in range(order):
+                    j = (anchor - lag * i) % n_ring
+                    if j < 0:
+                        j += n_ring
+                    acc += gains[w, c, m, i] * ring[w, j, c]
+                out[w, h, c] = acc
 
 
 def _level(sim: SwarmSimulator, worlds: np.ndarray) -> np.ndarray:

@@ -348,8 +348,9 @@ def test_gear_outside_the_airframe_and_a_dwell_past_the_episode_are_refused() ->
     wide = TouchdownConfig(model="physical", gear=GearConfig(half_length_m=0.2, half_width_m=0.2))
     with pytest.raises(ConfigError, match=r"^gear\.half_length_m: expected feet within the airframe"):
         make_scenario("sea_state_4", touchdown=wide)
+    # on paper's 90 s episode (sea_state_4's recovery procedure sets its max_time to the budget plus the dwell)
     with pytest.raises(ConfigError, match=r"^touchdown\.dwell_s: expected less than"):
-        make_scenario("sea_state_4", touchdown=TouchdownConfig(model="physical", dwell_s=120.0))
+        make_scenario("paper", touchdown=TouchdownConfig(model="physical", dwell_s=120.0))
 
 
 def test_friction_presets() -> None:

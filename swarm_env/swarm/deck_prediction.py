@@ -37,9 +37,11 @@ horizon (measured in ``docs/models.md``, "Deck-motion prediction").
 
 Each forecast starts from the latest sample: for a horizon of ``k`` decision periods the model is
 iterated ``m = ceil(k/L)`` samples from the anchor ``m L - k`` decision periods back (``L`` decision
-periods per sample), so every horizon on the decision grid is forecast without interpolation
-(between grid points, linearly). The sensed pose is ``age`` old (one control step, the sensing
-model's delay): horizons are counted from the simulator's time, so the age is added.
+periods per sample), so every horizon on the decision grid is forecast without interpolation. The
+sensed pose is ``age`` old (one control step, the sensing model's delay): horizons are counted from
+the simulator's time, so the age is added, and the sum is taken at the nearest decision-grid point.
+The forecast, the multi-step gains, the update of the normal equations and the values at the points
+are compiled loops (numba), over worlds, channels and horizons.
 
 *Warm-up.* A ship logs its motion before the recovery starts; at :meth:`~HistoryPredictor.reset` the
 predictor is fitted on the preceding ``warmup_s`` (300 s) of the world's deck motion, read from the

@@ -64,8 +64,10 @@ def test_the_rerun_episode_is_the_reproduced_one() -> None:
 
 def test_wind_is_the_mean_air_velocity_over_the_drones() -> None:
     sea = make_scenario("sea_state_4")
-    # one second of flight: the touchdown dwell must fit in the episode
-    sea = sea.replace(max_time=1.0, touchdown=dataclasses.replace(sea.touchdown, dwell_s=0.5))
+    # one second of flight: the touchdown dwell must fit in the episode, and the recovery procedure (whose
+    # budget sets the episode's length) is off
+    sea = sea.replace(max_time=1.0, touchdown=dataclasses.replace(sea.touchdown, dwell_s=0.5),
+                      recovery=dataclasses.replace(sea.recovery, enabled=False))  # fmt: skip
     frames = record_episode(LQRIPolicy("tracking"), sea, 0, fps=10, speed=1.0)
     assert frames.wind is not None and frames.wind.shape == (11, 3)
     speed = np.linalg.norm(frames.wind[1:, :2], axis=1)

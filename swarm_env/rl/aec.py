@@ -52,7 +52,13 @@ class CheckedParallelToAEC(parallel_to_aec_wrapper):
             if action is not None:
                 raise ValueError(f"action for {agent}: expected None, as {agent} has ended, got {action!r}")
         else:
-            action = check_action(agent, action, self.env.action_space(agent).shape[0])
+            n = self.env.action_space(agent).shape[0]
+            try:
+                four = np.shape(action) == (N_ACTIONS,)
+            except ValueError:  # ragged: check_action names it
+                four = False
+            # with the recovery's five components, four are accepted (no wave-off request; the env pads them)
+            action = check_action(agent, action, N_ACTIONS if n > N_ACTIONS and four else n)
         super().step(action)
 
 

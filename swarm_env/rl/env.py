@@ -13,10 +13,17 @@ from pettingzoo import ParallelEnv
 
 from swarm_env import validation as v
 from swarm_env.rl import spaces
-from swarm_env.rl.actions import ActionConfig, split_waveoff
+from swarm_env.rl.actions import N_ACTIONS, ActionConfig, split_waveoff
 from swarm_env.rl.aec import aec_env, check_action
 from swarm_env.rl.global_state import global_state
-from swarm_env.rl.observations import OBS_DIM, OBS_FEATURES, RECOVERY_FEATURES, RecoveryObserver, recovery_enabled
+from swarm_env.rl.observations import (
+    OBS_DIM,
+    OBS_FEATURES,
+    PHASE_LABELS,
+    RECOVERY_FEATURES,
+    RecoveryObserver,
+    recovery_enabled,
+)
 from swarm_env.rl.rewards import REWARD_TERMS, RewardConfig
 from swarm_env.rl.task import LandingTask, TaskConfig
 from swarm_env.swarm.outcomes import DroneOutcome, Status
@@ -34,6 +41,20 @@ def _observation_table(features: tuple[tuple[str, float, str], ...] = OBS_FEATUR
         for i, (name, scale, meaning) in enumerate(features, start=first)
     ]
     return "\n".join(rows)
+
+
+def _phase_labels(sim: Any) -> list[str]:
+    """Each drone's recovery phase label in world 0 (``infos[agent]["phase"]``)."""
+    return [PHASE_LABELS[p] for p in sim.phase[0].tolist()]
+
+
+def _with_no_waveoff(action: Any) -> Any:
+    """A four-component action given to an env with the recovery's five: the five, no wave-off requested."""
+    if isinstance(action, np.ndarray) and action.shape == (N_ACTIONS,) and action.dtype.kind in "biuf":
+        return np.append(action, 0.0)
+    if isinstance(action, (list, tuple)) and len(action) == N_ACTIONS:
+        return [*action, 0.0]
+    return action
 
 
 class SwarmLandingEnv(ParallelEnv):
@@ -74,7 +95,9 @@ class SwarmLandingEnv(ParallelEnv):
         ``rough_sea``) the action is ``Box(-1, 1, (5,), float32)``: the four components above, then a
         wave-off request, > 0 to ask the recovery manager to wave the drone off at its next decision
         (it does so if the drone is descending above the commit height;
-        ``SwarmSimulator.request_waveoff``), <= 0 for none. Agents act in every phase of the
+        ``SwarmSimulator.request_waveoff``), <= 0 for none; a four-component action is taken as one
+        that requests nothing (code written for the four runs on). ``recovery_features=False``
+        keeps the four-component space and the 37 observations with the recovery on. Agents act in every phase of the
         recovery (approach, holding, cleared, descending, waved off): the residual or set-point acts
         on the LQR-I that flies the procedure's reference.
         ``baseline="paper"`` (eq. 13, absolute-state feedback) or ``"tracking"`` picks the law.
@@ -147,7 +170,9 @@ class SwarmLandingEnv(ParallelEnv):
 
         ## Arguments
         ``parallel_env(scenario="paper", action_mode="residual", baseline="paper",
-        render_mode=None, max_cycles=None, rewards=None, actions=None)``: ``scenario`` a preset
+        render_mode=None, max_cycles=None, rewards=None, actions=None, recovery_features=None)``
+        (``recovery_features``: the recovery's observation features and wave-off request, default
+        on exactly when the scenario's recovery is): ``scenario`` a preset
         name or :class:`~swarm_env.swarm.scenario.ScenarioConfig`; ``max_cycles`` defaults to
         the scenario's ``max_time / control_period`` (9000 for ``paper``); ``rewards`` a
         :class:`~swarm_env.rl.rewards.RewardConfig`; ``actions`` an
@@ -177,6 +202,7 @@ class SwarmLandingEnv(ParallelEnv):
         max_cycles: int | None = None,
         rewards: RewardConfig | None = None,
         actions: ActionConfig | None = None,
+        recovery_features: bool | None = None,
     ) -> None:
         if render_mode is not None:
             v.one_of("render_mode", render_mode, self.metadata["render_modes"])
@@ -199,9 +225,17 @@ class SwarmLandingEnv(ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.recovery = recovery_enabled(self.scenario)
-        self._observer = RecoveryObserver(self._task.sim) if self.recovery else None
-        self._obs_space = spaces.observation_space(self.recovery)
-        self._act_space = spaces.action_space(self.recovery)
+        if recovery_features is not None and not isinstance(recovery_features, (bool, np.bool_)):
+            raise TypeError(f"recovery_features: expected True, False or None, got {recovery_features!r}")
+        if recovery_features and not self.recovery:
+            raise ValueError(
+                f"recovery_features: expected a scenario with recovery enabled, got {self.scenario.name!r} "
+                "with recovery off"
+            )
+        self.recovery_features = self.recovery if recovery_features is None else bool(recovery_features)
+        self._observer = RecoveryObserver(self._task.sim) if self.recovery_features else None
+        self._obs_space = spaces.observation_space(self.recovery_features)
+        self._act_space = spaces.action_space(self.recovery_features)
         self._n_actions = int(self._act_space.shape[0])
         n = len(self.possible_agents)
         self.state_space = spaces.state_space(n)
@@ -252,7 +286,8 @@ class SwarmLandingEnv(ParallelEnv):
         if self._observer is not None:
             self._observer.reset(self._task.sim, np.array([0]))
             obs = self._with_recovery(self._observer, obs)
-            for a, phase in zip(self.agents, self._observer.phase_labels(self._task.sim, 0), strict=True):
+        if self.recovery:
+            for a, phase in zip(self.agents, _phase_labels(self._task.sim), strict=True):
                 infos[a]["phase"] = phase
         observations = {a: obs[0, i] for i, a in enumerate(self.agents)}
         return observations, infos
@@ -277,11 +312,10 @@ class SwarmLandingEnv(ParallelEnv):
                 task.sim.request_waveoff(waveoff)
         obs, reward, terms, _ = task.step(control, truncating=np.array([truncate]))
         self._cycles += 1
-        phases = None
         if self._observer is not None:
             self._observer.after_step(task.sim)
             obs = self._with_recovery(self._observer, obs)
-            phases = self._observer.phase_labels(task.sim, 0)
+        phases = _phase_labels(task.sim) if self.recovery else None
         status = task.sim.status[0]
         live = self.agents
         outcomes: list[DroneOutcome] | None = None  # built once, when a drone ends
@@ -333,15 +367,18 @@ class SwarmLandingEnv(ParallelEnv):
         live = self.agents
         n_actions = self._n_actions
         out = np.zeros((len(self.possible_agents), n_actions), dtype=np.float32)
+        given = [actions[a] for a in live]
+        if n_actions > N_ACTIONS:  # the recovery's five components: four are taken as no wave-off request
+            given = [_with_no_waveoff(x) for x in given]
         try:
-            raw = np.asarray([actions[a] for a in live])
+            raw = np.asarray(given)
         except (TypeError, ValueError):
             raw = None
         ok = raw is not None and raw.dtype.kind in "biuf" and raw.shape == (len(live), n_actions)
         stacked = raw.astype(np.float32) if ok and raw is not None else None
         if stacked is None or not np.all(np.isfinite(stacked)):
-            for a in live:  # find the culprit, for a message naming it (the AEC env's rule)
-                check_action(a, actions[a], n_actions)
+            for a, x in zip(live, given, strict=True):  # find the culprit, for a message naming it (the AEC env's rule)
+                check_action(a, x, n_actions)
         # actions for drones that already ended are ignored
         out[[self._index[a] for a in live]] = stacked
         return out

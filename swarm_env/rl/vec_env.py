@@ -19,11 +19,14 @@ Seeding (:mod:`swarm_env.swarm.seeding`): ``seed(k)`` makes the next ``reset()``
 unused episode, seeds ``k + n_worlds, k + n_worlds + 1, ...`` in world order, so a run is
 reproducible from its seed, and :attr:`SwarmVecEnv.next_seed` is where a resumed run continues.
 
-Recovery. With the scenario's recovery procedure on, observations and actions are the PettingZoo
-env's (:class:`~swarm_env.rl.env.SwarmLandingEnv`): 58 features (the 37, then the phase one-hot, the
-deck forecast at the slot, the quiescence index and the envelope verdict), 5 action components (the
-fifth > 0 requests a wave-off, at the first of the ``action_repeat`` steps), and every slot's
-``infos[slot]["phase"]``; with it off, the 37 features and 4 components, unchanged.
+Recovery. With the scenario's recovery procedure on, every slot's ``infos[slot]["phase"]`` is its
+phase label, and with ``recovery_features=True`` observations and actions are the PettingZoo env's
+(:class:`~swarm_env.rl.env.SwarmLandingEnv`): 58 features (the 37, then the phase one-hot, the deck
+forecast at the slot, the quiescence index and the envelope verdict) and 5 action components (the
+fifth > 0 requests a wave-off, at the first of the ``action_repeat`` steps). The default is
+``False`` (37 and 4) because evaluation (:mod:`baselines.rollout`, the policy loaders) feeds a trained
+policy the 37 features: a policy trained on 58 could not be evaluated yet. With the recovery off,
+the 37 features and 4 components, unchanged.
 """
 
 from __future__ import annotations
@@ -70,6 +73,9 @@ class SwarmVecEnv(VecEnv):
             ``action_repeat * control_period``); rewards are summed over them.
         parallel: spread the worlds over numba's threads (identical results); default
             (``None``): when there are at least :data:`PARALLEL_FROM_WORLDS` worlds.
+        recovery_features: with the scenario's recovery on, append the recovery features to the
+            observations and take the wave-off request as a fifth action component (see the module
+            docstring); refused with the recovery off.
     """
 
     def __init__(
@@ -85,6 +91,7 @@ class SwarmVecEnv(VecEnv):
         seed: int | None = None,
         action_repeat: int = 1,
         parallel: bool | None = None,
+        recovery_features: bool = False,
     ) -> None:
         task = TaskConfig(
             scenario=scenario,  # type: ignore[arg-type]
@@ -94,21 +101,22 @@ class SwarmVecEnv(VecEnv):
             rewards=RewardConfig() if rewards is None else rewards,
             actions=ActionConfig() if actions is None else actions,
         )
-        self._setup(task, n_worlds, max_steps=max_steps, seed=seed, parallel=parallel)
+        self._setup(task, n_worlds, max_steps=max_steps, seed=seed, parallel=parallel, features=recovery_features)
 
     @classmethod
     def from_task(
         cls, task: TaskConfig, n_worlds: int = 64, *, max_steps: int | None = None, seed: int | None = None,
-        parallel: bool | None = None,
+        parallel: bool | None = None, recovery_features: bool = False,
     ) -> SwarmVecEnv:  # fmt: skip
         """The vector env of a :class:`~swarm_env.rl.task.TaskConfig` (the other arguments as above)."""
         venv = cls.__new__(cls)
-        venv._setup(task, n_worlds, max_steps=max_steps, seed=seed, parallel=parallel)
+        venv._setup(task, n_worlds, max_steps=max_steps, seed=seed, parallel=parallel, features=recovery_features)
         return venv
 
     def _setup(
-        self, task: TaskConfig, n_worlds: int, *, max_steps: int | None, seed: int | None, parallel: bool | None
-    ) -> None:
+        self, task: TaskConfig, n_worlds: int, *, max_steps: int | None, seed: int | None, parallel: bool | None,
+        features: bool = False,
+    ) -> None:  # fmt: skip
         n_worlds = v.positive_int("n_worlds", n_worlds)
         if max_steps is not None:
             v.positive_int("max_steps", max_steps)
@@ -121,9 +129,19 @@ class SwarmVecEnv(VecEnv):
         self.n_worlds, self.n_drones = self.task.n_worlds, self.task.n_drones
         self.max_steps = self.task.scenario.max_steps if max_steps is None else int(max_steps)
         self.action_repeat = task.action_repeat
+        if not isinstance(features, (bool, np.bool_)):
+            raise ConfigError(f"recovery_features: expected True or False, got {features!r}")
         self.recovery = recovery_enabled(self.task.scenario)
-        self._observer = RecoveryObserver(self.task.sim) if self.recovery else None
-        obs_space, act_space = spaces.observation_space(self.recovery), spaces.action_space(self.recovery)
+        if features and not self.recovery:
+            raise ConfigError(
+                f"recovery_features: expected a scenario with recovery enabled, got {self.task.scenario.name!r} "
+                "with recovery off"
+            )
+        self.recovery_features = bool(features)
+        self._observer = RecoveryObserver(self.task.sim) if self.recovery_features else None
+        self._phases = self.recovery  # infos[slot]["phase"] with the recovery on, whatever the features
+        obs_space = spaces.observation_space(self.recovery_features)
+        act_space = spaces.action_space(self.recovery_features)
         self._obs_dim, self._n_actions = int(obs_space.shape[0]), int(act_space.shape[0])
         super().__init__(self.n_worlds * self.n_drones, obs_space, act_space)
         self._base_seed = 0 if first_seed is None else first_seed
@@ -225,7 +243,7 @@ class SwarmVecEnv(VecEnv):
         flat_obs = self._with_recovery(obs).reshape(self.num_envs, self._obs_dim)
         for slot in np.flatnonzero(idle.reshape(-1)):
             infos[slot]["idle"] = True
-        if self._observer is not None:  # the phase each slot ended this step in (before any reset below)
+        if self._phases:  # the phase each slot ended this step in (before any reset below)
             phases = np.array(PHASE_LABELS, dtype=object)[np.asarray(sim.phase, dtype=np.int64).reshape(-1)]
             for info, phase in zip(infos, phases.tolist(), strict=True):
                 info["phase"] = phase

@@ -93,8 +93,30 @@ def test_a_positive_fifth_component_requests_a_waveoff(scenario, monkeypatch):
     env.step(actions)
     assert len(asked) == 1 and asked[0].shape == (1, 10)
     assert np.flatnonzero(asked[0][0]).tolist() == [3]
-    with pytest.raises(ValueError, match=r"action for drone_0: expected shape \(5,\), got \(4,\)"):
-        env.step({**actions, "drone_0": np.zeros(4, dtype=np.float32)})
+    # four components (code written before the recovery) request nothing; other shapes are named
+    env.step({**actions, "drone_3": np.zeros(4, dtype=np.float32), "drone_0": [0.0, 0.0, 0.0, 0.0]})
+    assert len(asked) == 1
+    with pytest.raises(ValueError, match=r"action for drone_0: expected shape \(5,\), got \(3,\)"):
+        env.step({**actions, "drone_0": np.zeros(3, dtype=np.float32)})
+    aec = swarm_env.env(scenario=scenario, max_cycles=5)
+    aec.reset(seed=0)
+    aec.step(np.zeros(4, dtype=np.float32))  # accepted, as in the parallel env
+
+
+def test_recovery_features_can_be_left_out(scenario):
+    env = swarm_env.parallel_env(scenario=scenario, max_cycles=20, recovery_features=False)
+    assert env.observation_space("drone_0").shape == (37,) and env.action_space("drone_0").shape == (4,)
+    obs, infos = env.reset(seed=2)
+    assert obs["drone_0"].shape == (37,) and infos["drone_0"]["phase"] == "approach"
+    with pytest.raises(ValueError, match="recovery_features: expected a scenario with recovery enabled"):
+        swarm_env.parallel_env(scenario="paper", recovery_features=True)
+    # the vector env's default: the 37 features (evaluation feeds policies those), the phase in infos
+    venv = SwarmVecEnv(scenario, 1, seed=2)
+    assert venv.observation_space.shape == (37,) and venv.action_space.shape == (4,)
+    first = venv.reset()
+    np.testing.assert_array_equal(first, np.stack([obs[a] for a in env.possible_agents]))
+    _, _, _, infos_v = venv.step(np.zeros((10, 4), dtype=np.float32))
+    assert all(info["phase"] in PHASE_LABELS for info in infos_v)
 
 
 def test_parallel_api_with_recovery_on(scenario):
@@ -108,7 +130,7 @@ def test_aec_api_with_recovery_on(scenario):
 
 
 def test_vector_env_matches_the_parallel_env_with_recovery_on(scenario):
-    venv = SwarmVecEnv(scenario, 1, seed=5)
+    venv = SwarmVecEnv(scenario, 1, seed=5, recovery_features=True)
     assert venv.observation_space.shape == (58,) and venv.action_space.shape == (5,)
     env = swarm_env.parallel_env(scenario=scenario, max_cycles=venv.max_steps)
     obs_p, _ = env.reset(seed=5)

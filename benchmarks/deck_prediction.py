@@ -128,7 +128,7 @@ def bench_cost(n_worlds: int, *, scenario: str = "sea_state_4", repeats: int = 3
     steps = round(_DECISION_S / sim.dt)
     for _ in range(steps):  # compiled before the clock starts
         sim.step()
-    # observe: every call of a refit cycle, so the solve's share is counted (refit every 30 s = 300 calls)
+    # observe: every call of a refit cycle, so the solve's share is counted (refit every 5 s = 50 calls)
     cycle = p.refit_every * p.lag  # type: ignore[attr-defined]
     for _ in range(cycle):  # the compiled update and refit loaded before the clock starts
         p.observe(sim)

@@ -39,7 +39,8 @@ Each forecast starts from the latest sample: for a horizon of ``k`` decision per
 iterated ``m = ceil(k/L)`` samples from the anchor ``m L - k`` decision periods back (``L`` decision
 periods per sample), so every horizon on the decision grid is forecast without interpolation. The
 sensed pose is ``age`` old (one control step, the sensing model's delay): horizons are counted from
-the simulator's time, so the age is added, and the sum is taken at the nearest decision-grid point.
+the simulator's time, so the age is added, and between decision-grid points the two forecasts are
+blended linearly.
 The forecast, the multi-step gains, the update of the normal equations and the values at the points
 are compiled loops (numba), over worlds, channels and horizons.
 
@@ -412,7 +413,7 @@ class HistoryPredictor(DeckPredictor):
         order: int = 20,
         sample_period_s: float = 0.5,
         memory_s: float = 120.0,
-        refit_period_s: float = 30.0,
+        refit_period_s: float = 5.0,
         warmup_s: float = 300.0,
         ridge: float | None = None,
         max_horizon_s: float = 12.0,
@@ -552,13 +553,18 @@ class HistoryPredictor(DeckPredictor):
 
     # ---------------------------------------------------------------- forecast
     def _channels(self, horizons: np.ndarray) -> np.ndarray:
-        # horizons from the sample's time, on the decision grid (the nearest point: with rtk's 0.06 s
-        # age, 0.04 s of timing, against the sensing's own errors)
-        tau = horizons[None, :] + self.age_s[:, None]  # (C, H)
-        k = np.rint(tau / self.decision_period_s).astype(np.int64)
-        out = np.empty((self.n_worlds, horizons.size, len(CHANNELS)))
-        _forecast_channels(self._ring, self._head, self._gains, k, self.lag, self.order, out)
-        return out + self._offset[:, None, :]
+        # horizons from the sample's time, between two decision-grid points: the blend of the two
+        # forecasts (from anchors one period apart) also averages some of the sensed samples' noise
+        tau = (horizons[None, :] + self.age_s[:, None]) / self.decision_period_s  # (C, H), periods
+        k_lo = np.floor(tau + 1e-9).astype(np.int64)
+        frac = np.clip(tau - k_lo, 0.0, 1.0).T[None]  # (1, H, C)
+        lo = np.empty((self.n_worlds, horizons.size, len(CHANNELS)))
+        _forecast_channels(self._ring, self._head, self._gains, k_lo, self.lag, self.order, lo)
+        if np.any(frac > 0):
+            hi = np.empty_like(lo)
+            _forecast_channels(self._ring, self._head, self._gains, k_lo + 1, self.lag, self.order, hi)
+            lo += frac * (hi - lo)
+        return lo + self._offset[:, None, :]
 
     def _mean(self) -> np.ndarray:
         """(W, 3) the weighted mean height, roll and pitch of the fitted history."""

@@ -150,10 +150,17 @@ class RecoveryConfig:
         v.one_of("hold_off", self.hold_off, HOLD_OFFS)
         v.one_of("order", self.order, ORDERS)
         v.one_of("clearance", self.clearance, CLEARANCES)
-        for name in ("hold_height_m", "descent_speed_mps", "final_speed_mps", "budget_s", "decision_period_s",
-                     "arrive_tolerance_m", "waveoff_heave_rate_mps", "waveoff_track_error_m", "quiescence_limit",
+        for name in ("arrive_tolerance_m", "waveoff_heave_rate_mps", "waveoff_track_error_m", "quiescence_limit",
                      "waveoff_quiescence"):  # fmt: skip
             v.positive(name, getattr(self, name))
+        # the numbers the cross-checks below combine, in their physical ranges first (so that a
+        # number blown up is named itself, not through a check it breaks)
+        for name, low, high in (
+            ("hold_height_m", 0.0, 100.0), ("descent_speed_mps", 0.01, 10.0), ("final_speed_mps", 0.01, 10.0),
+            ("final_height_m", 0.0, 100.0), ("commit_height_m", 0.0, 100.0), ("budget_s", 1.0, 3500.0),
+            ("decision_period_s", 1e-3, 1.0),
+        ):  # fmt: skip
+            v.in_range(name, getattr(self, name), low, high)
         for name in (
             "hold_astern_m",
             "hold_stagger_m",

@@ -52,6 +52,9 @@ TARGETS: dict[str, tuple[float, str, int | None, str]] = {
     "eval": (50.0, "min", 1000, ">= 50 episodes/s (1000 in < 20 s)"),
     "simulator_sea_state_6": (3e6, "min", 1024, ">= 3 M drone-steps/s"),
     "parallel_env_sea_state_6": (1.2e4, "min", None, ">= 12 k steps/s"),
+    # issue 17: the contact model's share of the step over whole episodes, and sea_state_6 against paper
+    "touchdown_share": (10.0, "max", 256, "<= 10 % of the step"),
+    "sea_state_6_over_paper": (0.45, "min", 1024, ">= 0.45x paper"),
     "memory_parallel_env": (MEMORY_GROWTH_LIMIT_MB, "max", 100_000, f"growth <= {MEMORY_GROWTH_LIMIT_MB:g} MB"),
     "memory_simulator": (MEMORY_GROWTH_LIMIT_MB, "max", 10_000, f"growth <= {MEMORY_GROWTH_LIMIT_MB:g} MB"),
 }
@@ -279,6 +282,8 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
                 f"ratio {re['sea_state_6_over_paper']:.2f}x")  # fmt: skip
         add(f"simulator, {re['n_worlds']} worlds of sea_state_6", re["drone_steps_per_s"],
             re["drone_steps_per_s_median"], "drone-steps/s", check, note)  # fmt: skip
+        check = _verdict("sea_state_6_over_paper", re["sea_state_6_over_paper"], re["n_worlds"])
+        add("  sea_state_6 over paper", re["sea_state_6_over_paper"], None, "x", check, "same run, same worlds")
         for part, cost in re["parts_us_per_world_step"].items():
             flying = re["parts_flying_share"][part]
             add(f"  cost of {part}", cost, None, "us/world-step",
@@ -286,8 +291,9 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
         te = re["touchdown_episodes"]
         note = (f"physical {te['physical_us_per_world_step']:.2f} vs instant {te['instant_us_per_world_step']:.2f}"
                 " us/world-step, approach to the end of the dwell")  # fmt: skip
+        check = _verdict("touchdown_share", te["contact_share"] * 100, te["n_worlds"])
         add(f"  touchdown over whole episodes, {te['n_worlds']} worlds", te["contact_share"] * 100, None,
-            "% of the step", note=note)  # fmt: skip
+            "% of the step", check, note)  # fmt: skip
         pzr = re["parallel_env"]
         check = _verdict("parallel_env_sea_state_6", pzr["steps_per_s"], None)
         if report["sizes"]["pz_max_cycles"] is not None:
@@ -301,6 +307,8 @@ def summary_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
 def _cell(value: Any, unit: str) -> str:
     if unit == "us/world-step" and value is not None:
         return f"{fmt(value, '+.3f')} us/world-step"
+    if unit == "x" and value is not None:
+        return f"{fmt(value, '.2f')}x"
     if unit == "% of the step" and value is not None:
         return f"{fmt(value, '.1f')} % of the step"
     if value is None or unit not in ("MB", "MB growth"):

@@ -115,7 +115,10 @@ def test_summary_rows_judge_a_full_size_report() -> None:
                           "rss_end_mb": 6.0, "rss_max_mb": 6.0, "slope_mb_per_10k_steps": 5.0},
         },
         "realism": {"n_worlds": 1024, "drone_steps_per_s": 2.9e6, "drone_steps_per_s_median": 2.8e6,
-                    "paper_drone_steps_per_s": 5e6, "parts_us_per_world_step": {"sea": 0.1},
+                    "paper_drone_steps_per_s": 5e6, "sea_state_6_over_paper": 0.58, "airframe": "heavy_maritime",
+                    "flying_share": 1.0, "parts_us_per_world_step": {"sea": 0.1}, "parts_flying_share": {"sea": 1.0},
+                    "touchdown_episodes": {"n_worlds": 256, "contact_share": 0.12, "physical_us_per_world_step": 4.0,
+                                           "instant_us_per_world_step": 3.5},
                     "parallel_env": {"steps_per_s": 1.3e4, "steps_per_s_median": 1.2e4, "episode_steps": 6000}},
         "peak_rss_mb": 300.0,
         "sizes": {"pz_max_cycles": None},
@@ -129,9 +132,12 @@ def test_summary_rows_judge_a_full_size_report() -> None:
     assert verdicts["memory, 10000 steps x 4096 worlds"] == "below target"
     assert verdicts["simulator, 1024 worlds of sea_state_6"] == "below target"
     assert verdicts["PettingZoo env, sea_state_6 episode"] == "ok"
+    assert verdicts["  sea_state_6 over paper"] == "ok"  # 0.58 >= 0.45
+    assert verdicts["  touchdown over whole episodes, 256 worlds"] == "below target"  # 12 % > 10 %
     assert set(TARGETS) == {
         "simulator_1024", "simulator_1_world", "parallel_env", "vec_env", "eval", "memory_parallel_env",
-        "memory_simulator", "simulator_sea_state_6", "parallel_env_sea_state_6",
+        "memory_simulator", "simulator_sea_state_6", "parallel_env_sea_state_6", "touchdown_share",
+        "sea_state_6_over_paper",
     }  # fmt: skip
 
 

@@ -14,8 +14,9 @@
   step body costs more than its pieces), so the parts do not add up to the whole exactly;
 * **touchdown over whole episodes** (:func:`bench_touchdown_episodes`): the timed steps above
   start from a reset, with every drone in flight, so they price the contact model's check only.
-  Here whole ``sea_state_6`` episodes run (approach, descent, contact sub-steps, the dwell, the
-  ride of landed drones) with the physical touchdown and with the instant one, in
+  Here whole ``sea_state_6`` episodes run under the paper's landing schedule (approach, descent,
+  contact sub-steps, the dwell, landed drones on their gear or riding the deck to the episode's
+  end) with the physical touchdown and with the instant one, in
   microseconds per world-step actually run (a world stops stepping when it is done);
 * **PettingZoo env on sea_state_6**: env steps/s over one episode (:func:`~benchmarks.cases.bench_parallel_env`).
 """
@@ -42,6 +43,8 @@ REALISM_PARTS: dict[str, tuple[str, ...]] = {
     # off: v0.1's instant touchdown (TouchdownConfig() is "instant"); in the timed steps from a
     # reset the drones are in flight, so this is the contact model's cost in flight (its check)
     "touchdown (gear contact, land detector)": ("touchdown",),
+    # off: the paper's landing schedule; on, the manager decides every decision period (0.1 s)
+    "recovery (hold-off, clearance, deck prediction)": ("recovery",),
 }
 
 
@@ -114,8 +117,12 @@ def bench_touchdown_episodes(
 
     variants = realism_variants(airframe=airframe)
     out: dict[str, Any] = {"n_worlds": n_worlds, "repeats": repeats, "airframe": airframe, "world_steps": {}}
-    instant = variants["touchdown (gear contact, land detector)"]
-    for label, scenario in (("physical", variants["all"]), ("instant", instant)):
+    # under the paper's landing schedule (recovery off): approach, descent, the dwell and the drones on
+    # deck to the episode's end in 90 s, where the recovery's budget makes an episode 600 s
+    off = {"recovery": type(variants["all"].recovery)()}
+    physical = variants["all"].replace(**off)
+    instant = variants["touchdown (gear contact, land detector)"].replace(**off)
+    for label, scenario in (("physical", physical), ("instant", instant)):
         sim = SwarmSimulator(scenario, n_worlds, seed=0)
         sim.step()  # compile, or load the cache
         limit = scenario.max_steps if max_steps is None else max_steps

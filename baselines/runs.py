@@ -25,7 +25,12 @@ from typing import NoReturn
 
 from swarm_env.errors import ConfigError
 
+#: The airframe presets (``swarm_env.physics.airframe.AIRFRAMES``; a test checks they agree), named
+#: here so that parsing a command line (``--airframe``) does not import the physics.
+AIRFRAME_NAMES = ("heavy_maritime", "paper_quad")
+
 __all__ = [
+    "AIRFRAME_NAMES",
     "EXIT_FAILURE",
     "EXIT_INTERRUPTED",
     "EXIT_OK",

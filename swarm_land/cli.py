@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 
 import swarm_land
 from baselines.runs import (
+    AIRFRAME_NAMES,
     EXIT_OK,
     ArgumentParser,
     UsageError,
@@ -186,11 +187,6 @@ def _positive_float(text: str) -> float:
     if not (value > 0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
     return value
-
-
-#: The airframe presets (``swarm_env.physics.airframe.AIRFRAMES``; a test checks they agree), named
-#: here so that parsing the command line does not compile the physics.
-AIRFRAME_NAMES = ("heavy_maritime", "paper_quad")
 
 
 def _flown(scenario: str, airframe: str | None) -> ScenarioConfig | str:

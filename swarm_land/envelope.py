@@ -21,7 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from baselines.runs import EXIT_OK, bounded_int, output_dir_argument, scenario_argument, seed_argument
+from baselines.runs import AIRFRAME_NAMES, EXIT_OK, bounded_int, output_dir_argument, scenario_argument, seed_argument
 from swarm_land.vocabulary import ENVELOPE_VERDICTS, SCENARIO_PRESETS
 
 __all__ = ["ENVELOPE_FILES", "HELP", "add_arguments", "classify_episodes", "run"]
@@ -50,7 +50,6 @@ def _bounded_float(low: float, high: float) -> Callable[[str], float]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--airframe``, ``--out``, ``--scenario``, the grid's options and ``--overwrite``."""
-    from swarm_land.cli import AIRFRAME_NAMES
 
     parser.add_argument(
         "--airframe", choices=AIRFRAME_NAMES, required=True, metavar="NAME",

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.runs import (
+    AIRFRAME_NAMES,
     EXIT_OK,
     ArgumentParser,
     Interrupted,
@@ -37,8 +38,6 @@ __all__ = ["ALGOS", "MAX_TIMESTEPS", "PROG", "add_arguments", "main", "run_from_
 # parser is built without importing the simulator, so that `swarm-land train --help` is instant.
 ALGOS = ("ppo", "sac")
 MAX_TIMESTEPS = 10**12
-#: The airframe presets (a copy of swarm_env.physics.airframe.AIRFRAMES' names, checked by a test).
-AIRFRAME_NAMES = ("heavy_maritime", "paper_quad")
 #: The algorithms of ``--backend benchmarl`` (a copy of training.benchmarl_train's, checked by a test).
 BENCHMARL_ALGOS = ("mappo", "ippo")
 

@@ -101,7 +101,7 @@ def test_the_airframe_is_a_field_of_the_config_recorded_by_the_run_and_flown_by_
     assert load_config(None, []).to_dict()["airframe"] == "paper_quad"  # recorded by name either way
     with pytest.raises(ConfigError, match=r"airframe: expected one of \['heavy_maritime', 'paper_quad'\], got 'blimp'"):
         load_config(None, ["airframe=blimp"])
-    assert tuple(sorted(AIRFRAMES)) == train_residual.AIRFRAME_NAMES  # the parser's light copy
+    assert tuple(sorted(AIRFRAMES)) == train_residual.AIRFRAME_NAMES  # the parsers' light copy (baselines.runs)
     assert main(["train", "--airframe", "blimp", "--out", str(tmp_path / "x")]) == 2  # argparse's choices
     assert "invalid choice: 'blimp'" in capsys.readouterr().err
 

@@ -150,7 +150,7 @@ def test_an_airframe_in_a_scenario_file_and_in_a_task(tmp_path: Path) -> None:
 
 
 def test_the_cli_knows_the_presets() -> None:
-    from swarm_land.cli import AIRFRAME_NAMES
+    from baselines.runs import AIRFRAME_NAMES
 
     assert tuple(sorted(AIRFRAMES)) == AIRFRAME_NAMES
     assert airframe_by_name("paper_quad") is PAPER_QUAD

@@ -23,7 +23,8 @@ import numpy as np
 from swarm_env._numba import compile_twice
 from swarm_env.physics.deck import deck_point, surface_below
 from swarm_env.physics.quadrotor import body_to_inertial, load_state
-from swarm_env.swarm.step_parts import formation_reference
+from swarm_env.swarm.outcomes import Status
+from swarm_env.swarm.step_parts import F_SINK, formation_reference, recovery_reference
 
 __all__ = [
     "OBS_DIM", "OBS_FEATURES", "OBS_LIMIT", "PHASE_LABELS", "RECOVERY_FEATURES", "RECOVERY_HORIZONS_S",
@@ -71,6 +72,7 @@ OBS_FEATURES: tuple[tuple[str, float, str], ...] = (
     ("t_since_land_cmd", 30.0, "time since the landing command (negative before), s"),
 )
 OBS_DIM = len(OBS_FEATURES)
+FAILED = int(Status.FAILED)
 OBS_LIMIT = 10.0
 _SCALES = np.array([1.0 / f[1] for f in OBS_FEATURES])
 
@@ -98,6 +100,9 @@ def observe_into(
     inv_scale: np.ndarray,  # (OBS_DIM,)
     worlds: np.ndarray,  # (K,) worlds to fill
     features: bool,  # False: only the slot distances (a held action's inner steps)
+    recovery_on: bool,  # StepParams.recovery_on
+    recovery: np.ndarray,  # (W, N, 7) WorldArrays.recovery (no rows without recovery)
+    recovery_params: np.ndarray,  # (2,) StepParams.recovery
 ) -> None:  # pragma: no cover - compiled
     """Fill the observations of the listed worlds (see :data:`OBS_FEATURES`) from what the drones
     sense (the measured states and deck, the received parent positions), and each drone's true
@@ -107,8 +112,10 @@ def observe_into(
     position: both come from :func:`~swarm_env.swarm.step_parts.formation_reference`, on what the
     next step starts from (the drones' status, their sensed states, the received positions, the
     altitude filter, the deck below each drone), so the rejoin rule and the touchdown sink show
-    here as they act there. The reference excludes the set-point action's offset (the action
-    adds it to this reference). It is computed for every drone, also one that flies no more.
+    here as they act there. A drone the recovery procedure has taken over tracks its station and
+    descent instead (:func:`~swarm_env.swarm.step_parts.recovery_reference`, on the sensed deck at
+    the next step's start), as the step does. The reference excludes the set-point action's offset
+    (the action adds it to this reference). It is computed for every drone, also one that flies no more.
     """
     n_drones = state.shape[1]
     links = received.shape[0] > 0
@@ -144,7 +151,10 @@ def observe_into(
             off = (offsets[w, i, 0], offsets[w, i, 1], offsets[w, i, 2])
             height = below[w, i, 2]
             rx, ry, rz = formation_reference(i, st, parents, sw, links, near, ref, off, leader, height, formation)
-            ref[i, 0], ref[i, 1], ref[i, 2] = rx, ry, rz
+            ref[i, 0], ref[i, 1], ref[i, 2] = rx, ry, rz  # a failed parent's, which rejoining children read
+            if recovery_on and st[i] != FAILED and recovery[w, i, 0] > 0.0:
+                rx, ry, rz, _, _, _ = recovery_reference(pose, time[w], recovery[w, i], recovery_params,
+                                                         formation[F_SINK])  # fmt: skip
             f[9] = rx - s[9]
             f[10] = ry - s[10]
             f[11] = rz - s[11]

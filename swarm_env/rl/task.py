@@ -234,6 +234,7 @@ class LandingTask:
             sim.time, sim.baseline_command,
             sim.parents, sim.world.offsets, sim.slots, self._levels,
             sim.u_trim[0], self.scenario.formation.landing_command_time, self._inv_scale, idx, features,
+            bool(sim.params.recovery_on), sim.world.recovery, sim.params.recovery,
         )  # fmt: skip
         return out
 

@@ -528,3 +528,27 @@ def test_set_point_actions_move_the_tracked_point_not_the_observed_reference() -
     np.testing.assert_allclose(observed, before, atol=1e-4)  # the last action's offsets are not in it
     assert_same_reference(observed, tracked, list(range(10)))
     assert np.all(np.abs(task.sim.reference[0, 2:, :3] - tracked[2:]) > 1e-3)  # the offsets were applied
+
+
+def test_a_drone_the_recovery_has_taken_over_observes_its_station_and_descent() -> None:
+    # issue 19: with the recovery procedure on, the controller tracks the hold-off station and the
+    # descent (recovery_reference), not the formation; the observed ref_err must say the same
+    base = make_scenario("sea_state_4")
+    assert base.recovery.enabled
+    # ideal deck sensing: with it on, the next step senses the deck anew (a fresh noise sample),
+    # which no observation taken before it can know; the rule is the same
+    base = base.replace(deck_sensing=type(base.deck_sensing)())
+    task = LandingTask(TaskConfig(base), 1)  # type: ignore[arg-type]
+    task.reset(seeds=0)
+    zero = np.zeros((1, task.n_drones, 4))
+    taken_over = np.zeros(task.n_drones, dtype=bool)
+    for _ in range(3000):  # 30 s: every drone at its station, the first ones cleared and descending
+        task.step(zero)
+        taken_over |= task.sim.world.recovery[0, :, 0] > 0.0
+        if taken_over.all():
+            break
+    assert taken_over.any()
+    observed, tracked = observed_and_tracked(task)
+    flying = [i for i in range(task.n_drones) if task.sim.status[0, i] == 0]
+    assert flying
+    assert_same_reference(observed, tracked, flying)

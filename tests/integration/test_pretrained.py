@@ -45,6 +45,11 @@ def test_shipped_policy_lands_as_published(name, spec, ours):
     # a handful of seeds cannot match 100 exactly; these tolerances catch a broken policy,
     # a changed observation, action or reward definition, or a changed simulator
     assert got["safe_touchdown_rate"] >= ours["safe_touchdown_rate"] - 0.1
-    if ours["landing_error_m"]["mean"] is not None:
+    assert got["landed_rate"] >= ours["landed_rate"] - 0.2
+    if got["landing_error_m"]["mean"] is None:
+        # none of the few seeds landed a drone (sea_state_6 out of the 0.8 kg quad's envelope: the swarm
+        # holds): the published set must land almost none either
+        assert ours["landed_rate"] <= 0.05
+    elif ours["landing_error_m"]["mean"] is not None:
         assert got["landing_error_m"]["mean"] <= ours["landing_error_m"]["mean"] * 1.5 + 0.1
         assert got["impact_energy_j"]["mean"] <= ours["impact_energy_j"]["mean"] * 2.0 + 1e-3

@@ -38,6 +38,7 @@ __all__ = [
     "ArgumentParser",
     "Interrupted",
     "UsageError",
+    "bounded_float",
     "bounded_int",
     "output_dir_argument",
     "run_command",
@@ -115,6 +116,22 @@ def bounded_int(low: int, high: int) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"expected an integer in [{low}, {high:,}], got {text!r}") from None
         if not low <= value <= high:
             raise argparse.ArgumentTypeError(f"expected an integer in [{low}, {high:,}], got {value}")
+        return value
+
+    return parse
+
+
+def bounded_float(low: float, high: float, *, include_low: bool = True) -> Callable[[str], float]:
+    """An argparse type: a number in ``[low, high]`` (``(low, high]`` without ``include_low``)."""
+    interval = f"{'[' if include_low else '('}{low:g}, {high:g}]"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number in {interval}, got {text!r}") from None
+        if not (low <= value <= high if include_low else low < value <= high):
+            raise argparse.ArgumentTypeError(f"expected a number in {interval}, got {text!r}")
         return value
 
     return parse

@@ -17,11 +17,18 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from baselines.runs import AIRFRAME_NAMES, EXIT_OK, bounded_int, output_dir_argument, scenario_argument, seed_argument
+from baselines.runs import (
+    AIRFRAME_NAMES,
+    EXIT_OK,
+    bounded_float,
+    bounded_int,
+    output_dir_argument,
+    scenario_argument,
+    seed_argument,
+)
 from swarm_land.vocabulary import ENVELOPE_VERDICTS, SCENARIO_PRESETS
 
 __all__ = ["ENVELOPE_FILES", "HELP", "add_arguments", "classify_episodes", "run"]
@@ -33,19 +40,6 @@ HELP = (
 )
 #: The files a run writes.
 ENVELOPE_FILES = ("envelope.json", "envelope.png")
-
-
-def _bounded_float(low: float, high: float) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number in [{low:g}, {high:g}], got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"expected a number in [{low:g}, {high:g}], got {text!r}")
-        return value
-
-    return parse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -65,15 +59,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         f"({', '.join(SCENARIO_PRESETS)}) or a scenario file PATH.toml (default: %(default)s)",
     )  # fmt: skip
     parser.add_argument(
-        "--max-speed", type=_bounded_float(1.0, 60.0), default=35.0, metavar="V",
+        "--max-speed", type=bounded_float(1.0, 60.0), default=35.0, metavar="V",
         help="largest mean relative wind speed of the grid, m/s (default: %(default)s)",
     )  # fmt: skip
     parser.add_argument(
-        "--speed-step", type=_bounded_float(0.01, 10.0), default=0.5, metavar="V",
+        "--speed-step", type=bounded_float(0.01, 10.0), default=0.5, metavar="V",
         help="the grid's speed step, m/s (default: %(default)s)",
     )  # fmt: skip
     parser.add_argument(
-        "--azimuth-step", type=_bounded_float(0.5, 90.0), default=5.0, metavar="DEG",
+        "--azimuth-step", type=bounded_float(0.5, 90.0), default=5.0, metavar="DEG",
         help="the grid's azimuth step, deg (default: %(default)s)",
     )  # fmt: skip
     parser.add_argument(

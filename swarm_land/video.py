@@ -19,12 +19,12 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from baselines.runs import UsageError, output_dir_argument
+from baselines.runs import UsageError, bounded_float, output_dir_argument
 from swarm_env.errors import ConfigError
 
 if TYPE_CHECKING:  # the video machinery (numba, matplotlib) is imported when a video is asked for
@@ -39,19 +39,6 @@ VIDEO_FORMAT_NAMES = ("gif", "mp4")
 DEFAULT_FPS = 25.0
 _MAX_FPS = 100.0
 _MAX_SPEED = 1000.0
-
-
-def _bounded_float(low: float, high: float) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number in ({low:g}, {high:g}], got {text!r}") from None
-        if not low < value <= high:
-            raise argparse.ArgumentTypeError(f"expected a number in ({low:g}, {high:g}], got {text!r}")
-        return value
-
-    return parse
 
 
 def _file_argument(text: str) -> Path:
@@ -80,11 +67,11 @@ def add_video_arguments(parser: argparse.ArgumentParser, *, directory: bool) -> 
             help="also write a 3-D video of the episode to PATH, .mp4 (pip install -e '.[video]') or .gif",
         )  # fmt: skip
     parser.add_argument(
-        "--video-speed", type=_bounded_float(0.0, _MAX_SPEED), default=None, metavar="X",
+        "--video-speed", type=bounded_float(0.0, _MAX_SPEED, include_low=False), default=None, metavar="X",
         help="simulated seconds per second of --video (default: 1, real time; 4: four times real time)",
     )  # fmt: skip
     parser.add_argument(
-        "--video-fps", type=_bounded_float(0.0, _MAX_FPS), default=None, metavar="N",
+        "--video-fps", type=bounded_float(0.0, _MAX_FPS, include_low=False), default=None, metavar="N",
         help=f"frames per second of --video (default: {DEFAULT_FPS:g})",
     )  # fmt: skip
 
